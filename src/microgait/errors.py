@@ -1,0 +1,29 @@
+"""Typed errors of microgait; the CLI turns each into one line and exit code 2."""
+
+from __future__ import annotations
+
+
+class MicrogaitError(Exception):
+    """Root of every error microgait raises on purpose."""
+
+
+class ConfigError(MicrogaitError):
+    """Invalid user input: a config file, a robot spec, a CLI value.
+
+    Args:
+        field: dotted path of the offending field (e.g. ``limbs.0.link_lengths_m``).
+        message: what is wrong with it, one line.
+    """
+
+    def __init__(self, field: str, message: str) -> None:
+        self.field = field
+        self.message = message
+        super().__init__(f"{field}: {message}" if field else message)
+
+
+class ModelBuildError(MicrogaitError):
+    """A robot spec that validates but cannot be turned into a MuJoCo model."""
+
+
+class KinematicsError(MicrogaitError):
+    """An inverse-kinematics request that has no solution (reported, never clipped)."""

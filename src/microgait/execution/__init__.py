@@ -1,0 +1,1 @@
+"""Execution: the MuJoCo world (robot + course), the trial loop and the stability monitor."""

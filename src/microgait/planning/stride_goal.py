@@ -1,0 +1,67 @@
+"""High-level stride goal planning: target base pose from the target contact points.
+
+"The plane normal [of the best-fit plane of the target contact points] defines the
+reference z-axis. The yaw is selected to align the base heading midway between the
+directions of the left and right limb sets. The in-plane position of the base frame is
+set to the center of the contact points, while the z position is obtained by applying a
+fixed clearance offset from the plane, determined by the nominal gait posture."
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+_WORLD_X = np.array([1.0, 0.0, 0.0])
+_WORLD_Z = np.array([0.0, 0.0, 1.0])
+
+
+def fit_plane(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Least-squares plane through ``points`` (n, 3), n >= 3.
+
+    Returns:
+        centroid (3,) and unit normal (3,), oriented toward world +z (the robot side).
+    """
+    points = np.asarray(points, dtype=float)
+    centroid = points.mean(axis=0)
+    _, _, vt = np.linalg.svd(points - centroid)
+    normal = vt[-1]
+    if normal @ _WORLD_Z < 0:
+        normal = -normal
+    return centroid, normal
+
+
+def side_heading(points: np.ndarray) -> np.ndarray:
+    """Unit direction of one side's contact set (principal axis, toward world +x)."""
+    points = np.asarray(points, dtype=float)
+    if len(points) == 1:
+        return _WORLD_X.copy()
+    _, _, vt = np.linalg.svd(points - points.mean(axis=0))
+    heading = vt[0]
+    return heading if heading @ _WORLD_X >= 0 else -heading
+
+
+def base_pose_from_contacts(
+    points: np.ndarray, sides: Sequence[str], height_m: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Target base pose for a set of contact points.
+
+    Args:
+        points: (n, 3) contact points in the world [m], n >= 3, both sides present.
+        sides: n entries, ``"left"`` or ``"right"``.
+        height_m: clearance of the base frame origin from the plane [m].
+
+    Returns:
+        position (3,) [m] and rotation (3, 3) of the base frame in the world.
+    """
+    points = np.asarray(points, dtype=float)
+    centroid, z_axis = fit_plane(points)
+    sides = np.asarray(sides)
+    headings = [side_heading(points[sides == s]) for s in ("left", "right")]
+    bisector = headings[0] + headings[1]
+    x_axis = bisector - (bisector @ z_axis) * z_axis
+    x_axis /= np.linalg.norm(x_axis)
+    y_axis = np.cross(z_axis, x_axis)
+    rotation = np.column_stack([x_axis, y_axis, z_axis])
+    return centroid + height_m * z_axis, rotation

@@ -1,0 +1,27 @@
+"""Robot models: validated specs, the built-in quadrupeds, kinematics, MJCF generation."""
+
+from microgait.robots.builtin import BUILTIN_ROBOTS, builtin_path, load_robot
+from microgait.robots.kinematics import LimbKinematics
+from microgait.robots.spec import (
+    BaseSpec,
+    GripperSpec,
+    JointSpec,
+    LimbSpec,
+    RobotSpec,
+    load_robot_toml,
+    robot_from_dict,
+)
+
+__all__ = [
+    "BUILTIN_ROBOTS",
+    "BaseSpec",
+    "GripperSpec",
+    "JointSpec",
+    "LimbKinematics",
+    "LimbSpec",
+    "RobotSpec",
+    "builtin_path",
+    "load_robot",
+    "load_robot_toml",
+    "robot_from_dict",
+]

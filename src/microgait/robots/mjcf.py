@@ -1,0 +1,322 @@
+"""MuJoCo model of a robot, built with :class:`mujoco.MjSpec` (no XML templates).
+
+Menagerie conventions: ``visual`` and ``collision`` default classes, a named
+end-effector site per limb (``<limb>_ee``), actuators in joint order (six motors per
+limb, limbs in spec order, then one adhesion actuator per gripper) and a ``home``
+keyframe. Every body has explicit mass properties: nothing relies on MuJoCo's default
+density. Only gripper geoms collide (with rails, see :mod:`microgait.execution.scene`);
+limb-limb and limb-base collisions are checked geometrically by the planner.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from microgait.robots.inertia import MassPart, box, combine, rod, solid_sphere
+from microgait.robots.spec import AXIS_VECTORS, LimbSpec, RobotSpec
+
+#: contype / conaffinity bits: grippers collide with rails only.
+GRIPPER_CONTYPE, GRIPPER_CONAFFINITY = 1, 2
+RAIL_CONTYPE, RAIL_CONAFFINITY = 2, 1
+
+_LINK_RGBA = (0.55, 0.6, 0.65, 1.0)
+_MOTOR_RGBA = (0.25, 0.3, 0.35, 1.0)
+_GRIPPER_RGBA = (0.9, 0.55, 0.1, 1.0)
+_BASE_RGBA = (0.2, 0.35, 0.6, 1.0)
+#: Radius of the touch-sensor site, as a multiple of the gripper sphere radius.
+_TOUCH_SITE_SCALE = 1.3
+
+
+def joint_name(limb: str, index: int) -> str:
+    """Name of joint ``index`` (1-6) of a limb, e.g. ``LF_j3``."""
+    return f"{limb}_j{index}"
+
+
+def gripper_body_name(limb: str) -> str:
+    return f"{limb}_gripper"
+
+
+def adhesion_name(limb: str) -> str:
+    return f"{limb}_grip"
+
+
+def _set_inertial(body: mujoco.MjsBody, part: MassPart) -> None:
+    body.explicitinertial = True
+    body.mass = part.mass
+    body.ipos = part.com
+    I = part.inertia
+    body.fullinertia = [I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]
+
+
+def _yaw_quat(deg: float) -> list[float]:
+    half = math.radians(deg) / 2.0
+    return [math.cos(half), 0.0, 0.0, math.sin(half)]
+
+
+def add_defaults(spec: mujoco.MjSpec) -> None:
+    """The ``visual`` and ``collision`` default classes."""
+    visual = spec.add_default("visual", spec.default)
+    visual.geom.contype = 0
+    visual.geom.conaffinity = 0
+    visual.geom.group = 2
+    visual.geom.mass = 0.0
+    visual.geom.density = 0.0
+    collision = spec.add_default("collision", spec.default)
+    collision.geom.group = 3
+    collision.geom.mass = 0.0
+    collision.geom.density = 0.0
+
+
+def _add_limb(spec: mujoco.MjSpec, base: mujoco.MjsBody, robot: RobotSpec, limb: LimbSpec) -> None:
+    L1, L2, L3 = limb.link_lengths_m
+    rho = limb.link_density_kg_m
+    g = robot.gripper
+    j = limb.joints
+    down = np.array([0.0, 0.0, -1.0])
+    # (body offset from parent along -z, parts of the body) for joints 1..6.
+    layout = [
+        (0.0, [solid_sphere(j[0].mass_kg, j[0].motor_radius_m, [0, 0, 0])], None),
+        (
+            0.0,
+            [
+                solid_sphere(j[1].mass_kg, j[1].motor_radius_m, [0, 0, 0]),
+                rod(rho * L1, [0, 0, 0], down * L1, limb.link_radius_m),
+            ],
+            L1,
+        ),
+        (
+            L1,
+            [
+                solid_sphere(j[2].mass_kg, j[2].motor_radius_m, [0, 0, 0]),
+                rod(rho * L2, [0, 0, 0], down * L2, limb.link_radius_m),
+            ],
+            L2,
+        ),
+        (L2, [solid_sphere(j[3].mass_kg, j[3].motor_radius_m, [0, 0, 0])], None),
+        (0.0, [solid_sphere(j[4].mass_kg, j[4].motor_radius_m, [0, 0, 0])], None),
+        (
+            0.0,
+            [
+                solid_sphere(j[5].mass_kg, j[5].motor_radius_m, [0, 0, 0]),
+                rod(rho * L3, [0, 0, 0], down * L3, limb.link_radius_m * 0.6),
+            ],
+            L3,
+        ),
+    ]
+    parent = base.add_body(
+        name=f"{limb.name}_mount", pos=list(limb.mount_position_m), quat=_yaw_quat(limb.mount_yaw_deg)
+    )
+    parent.add_site(name=f"{limb.name}_hip", size=[0.01, 0, 0], group=4)
+    for index, (offset, parts, link_length) in enumerate(layout, start=1):
+        spec_j = j[index - 1]
+        body = parent.add_body(name=f"{limb.name}_link{index}", pos=[0.0, 0.0, -offset])
+        _set_inertial(body, combine(parts))
+        body.add_joint(
+            name=joint_name(limb.name, index),
+            type=mujoco.mjtJoint.mjJNT_HINGE,
+            axis=list(AXIS_VECTORS[spec_j.axis]),
+            range=[math.radians(spec_j.range_deg[0]), math.radians(spec_j.range_deg[1])],
+            limited=mujoco.mjtLimited.mjLIMITED_TRUE,
+            armature=spec_j.armature_kgm2,
+            damping=spec_j.damping_nms,
+        )
+        body.add_geom(
+            default=spec.find_default("visual"),
+            type=mujoco.mjtGeom.mjGEOM_SPHERE,
+            size=[spec_j.motor_radius_m * 0.8, 0, 0],
+            rgba=list(_MOTOR_RGBA),
+        )
+        if link_length is not None:
+            body.add_geom(
+                default=spec.find_default("visual"),
+                type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                fromto=[0, 0, 0, 0, 0, -link_length],
+                size=[limb.link_radius_m * (0.6 if index == 6 else 1.0), 0, 0],
+                rgba=list(_LINK_RGBA),
+            )
+        parent = body
+    add_gripper(spec, parent, limb, L3, robot)
+
+
+def add_gripper(spec, parent, limb: LimbSpec, L3: float, robot: RobotSpec) -> None:
+    g = robot.gripper
+    r = g.sphere_radius_m
+    gripper = parent.add_body(name=gripper_body_name(limb.name), pos=[0.0, 0.0, -L3])
+    parts = [solid_sphere(g.sphere_mass_kg, r, [0, 0, 0])]
+    collision = spec.find_default("collision")
+    common = dict(
+        default=collision,
+        contype=GRIPPER_CONTYPE,
+        conaffinity=GRIPPER_CONAFFINITY,
+        condim=3,
+        friction=[g.friction, 0.005, 0.0001],
+    )
+    gripper.add_geom(
+        name=f"{limb.name}_gripper_sphere",
+        type=mujoco.mjtGeom.mjGEOM_SPHERE,
+        size=[r, 0, 0],
+        rgba=list(_GRIPPER_RGBA),
+        **common,
+    )
+    rp, ring = g.peripheral_radius_m, g.peripheral_ring_radius_m
+    for k in range(g.peripheral_count):
+        angle = 2.0 * math.pi * k / g.peripheral_count
+        centre = [ring * math.cos(angle), ring * math.sin(angle), -(r - rp)]
+        gripper.add_geom(
+            name=f"{limb.name}_gripper_p{k}",
+            type=mujoco.mjtGeom.mjGEOM_SPHERE,
+            size=[rp, 0, 0],
+            pos=centre,
+            rgba=list(_GRIPPER_RGBA),
+            **common,
+        )
+        parts.append(solid_sphere(g.peripheral_mass_kg, rp, centre))
+    _set_inertial(gripper, combine(parts))
+    gripper.add_site(name=f"{limb.name}_ee", size=[0.01, 0, 0], group=4)
+    gripper.add_site(
+        name=f"{limb.name}_touch",
+        type=mujoco.mjtGeom.mjGEOM_SPHERE,
+        size=[r * _TOUCH_SITE_SCALE, 0, 0],
+        group=5,
+        rgba=[0, 1, 0, 0.2],
+    )
+    # Rangefinders look along the site's +z: point it down the gripper axis (-z tool).
+    gripper.add_site(name=f"{limb.name}_range", size=[0.005, 0, 0], quat=[0, 1, 0, 0], group=5)
+
+
+def add_robot(spec: mujoco.MjSpec, robot: RobotSpec) -> mujoco.MjsBody:
+    """Add the robot (free-floating base, limbs, actuators, sensors) to ``spec``."""
+    if spec.find_default("visual") is None:
+        add_defaults(spec)
+    base = spec.worldbody.add_body(name="base")
+    base.add_freejoint(name="root")
+    _set_inertial(base, box(robot.base.mass_kg, robot.base.size_m))
+    base.add_geom(
+        default=spec.find_default("visual"),
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=[s / 2.0 for s in robot.base.size_m],
+        rgba=list(_BASE_RGBA),
+    )
+    base.add_site(name="base_site", size=[0.02, 0, 0], group=4)
+    for limb in robot.limbs:
+        _add_limb(spec, base, robot, limb)
+    for limb in robot.limbs:
+        for index, joint in enumerate(limb.joints, start=1):
+            act = spec.add_actuator(
+                name=f"{joint_name(limb.name, index)}_motor",
+                target=joint_name(limb.name, index),
+                trntype=mujoco.mjtTrn.mjTRN_JOINT,
+            )
+            act.set_to_motor()
+            act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+            act.ctrlrange = [-joint.torque_limit_nm, joint.torque_limit_nm]
+            act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+            act.forcerange = [-joint.torque_limit_nm, joint.torque_limit_nm]
+    for limb in robot.limbs:
+        act = spec.add_actuator(
+            name=adhesion_name(limb.name),
+            target=gripper_body_name(limb.name),
+            trntype=mujoco.mjtTrn.mjTRN_BODY,
+        )
+        act.set_to_adhesion(robot.gripper.grasp_force_n)
+        act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        act.ctrlrange = [0.0, 1.0]
+    for limb in robot.limbs:
+        spec.add_sensor(
+            name=f"{limb.name}_touch",
+            type=mujoco.mjtSensor.mjSENS_TOUCH,
+            objtype=mujoco.mjtObj.mjOBJ_SITE,
+            objname=f"{limb.name}_touch",
+        )
+        rangefinder = spec.add_sensor(
+            name=f"{limb.name}_range",
+            type=mujoco.mjtSensor.mjSENS_RANGEFINDER,
+            objtype=mujoco.mjtObj.mjOBJ_SITE,
+            objname=f"{limb.name}_range",
+        )
+        rangefinder.intprm[0] = 1  # data="dist": distance along the gripper axis [m]
+    return base
+
+
+def set_physics_options(spec: mujoco.MjSpec, timestep_s: float = 0.001) -> None:
+    """Zero gravity, 1 kHz, and the contact settings that make 260 N grasps hold."""
+    spec.compiler.degree = False  # every angle this package writes is in radians
+    spec.option.timestep = timestep_s
+    spec.option.gravity = [0.0, 0.0, 0.0]
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    spec.option.impratio = 10.0
+    spec.option.solver = mujoco.mjtSolver.mjSOL_NEWTON
+    # Never let MuJoCo silently reset a diverged state: the monitor ends the trial.
+    spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET
+
+
+def robot_model_spec(robot: RobotSpec) -> mujoco.MjSpec:
+    """A stand-alone robot model (base at the origin, limbs at zero) with options set."""
+    spec = mujoco.MjSpec()
+    spec.modelname = robot.name
+    set_physics_options(spec)
+    add_robot(spec, robot)
+    return spec
+
+
+@dataclass(frozen=True)
+class RobotIndex:
+    """Addresses of the robot's parts in a compiled model (limbs in spec order).
+
+    Attributes:
+        qpos_limb: (n_limbs * 6,) qpos addresses of the limb joints.
+        dof_limb: (n_limbs * 6,) dof addresses of the limb joints.
+        motor: (n_limbs * 6,) actuator ids of the joint motors.
+        adhesion: (n_limbs,) actuator ids of the grippers' adhesion.
+        gripper_body: (n_limbs,) gripper body ids.
+        ee_site: (n_limbs,) end-effector site ids.
+        touch_adr / range_adr: (n_limbs,) sensordata addresses.
+        base_body: base body id. n_limbs: number of limbs.
+    """
+
+    qpos_limb: np.ndarray
+    dof_limb: np.ndarray
+    motor: np.ndarray
+    adhesion: np.ndarray
+    gripper_body: np.ndarray
+    ee_site: np.ndarray
+    touch_adr: np.ndarray
+    range_adr: np.ndarray
+    base_body: int
+    n_limbs: int
+
+    @classmethod
+    def of(cls, model: mujoco.MjModel, robot: RobotSpec) -> RobotIndex:
+        def jid(name: str) -> int:
+            return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+
+        joints = [jid(joint_name(l.name, i)) for l in robot.limbs for i in range(1, 7)]
+        motor = [
+            mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, joint_name(l.name, i) + "_motor")
+            for l in robot.limbs
+            for i in range(1, 7)
+        ]
+
+        def ids(objtype, names: Iterable[str]) -> np.ndarray:
+            return np.array([mujoco.mj_name2id(model, objtype, n) for n in names], dtype=int)
+
+        names = robot.limb_names
+        sensor = mujoco.mjtObj.mjOBJ_SENSOR
+        return cls(
+            qpos_limb=model.jnt_qposadr[joints].copy(),
+            dof_limb=model.jnt_dofadr[joints].copy(),
+            motor=np.array(motor, dtype=int),
+            adhesion=ids(mujoco.mjtObj.mjOBJ_ACTUATOR, [adhesion_name(n) for n in names]),
+            gripper_body=ids(mujoco.mjtObj.mjOBJ_BODY, [gripper_body_name(n) for n in names]),
+            ee_site=ids(mujoco.mjtObj.mjOBJ_SITE, [f"{n}_ee" for n in names]),
+            touch_adr=model.sensor_adr[ids(sensor, [f"{n}_touch" for n in names])].copy(),
+            range_adr=model.sensor_adr[ids(sensor, [f"{n}_range" for n in names])].copy(),
+            base_body=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "base"),
+            n_limbs=len(names),
+        )

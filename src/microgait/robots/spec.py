@@ -1,0 +1,272 @@
+"""Robot specification as validated data (Table I of the paper, and any user robot).
+
+A :class:`RobotSpec` is a frozen pydantic model: a rigid base and any number of limbs
+(the two built-ins are quadrupeds; nothing here assumes four limbs). Every limb is a
+6-DOF serial chain whose geometry follows the paper's robots:
+
+* joints 1 and 2 intersect at the hip (the limb mount point);
+* link 1 runs hip -> knee (joint 3); joints 2 and 3 are parallel;
+* link 2 runs knee -> wrist centre, where axes 4-6 intersect (a spherical wrist);
+* link 3 runs wrist centre -> end-effector centre (the gripper sphere centre).
+
+Joint axes are named in the limb frame: the base frame rotated by ``mount_yaw_deg``
+about base z, with ``roll`` = x, ``pitch`` = y, ``yaw`` = z. In the zero configuration
+every link points along the limb frame's -z (toward the handrails). Wrist axes are
+named in the frame carried by link 2 (identical to the limb frame at zero).
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from microgait.errors import ConfigError
+
+AxisName = Literal["roll", "pitch", "yaw"]
+Side = Literal["left", "right"]
+
+#: Unit vector of each axis name in its frame.
+AXIS_VECTORS: dict[str, tuple[float, float, float]] = {
+    "roll": (1.0, 0.0, 0.0),
+    "pitch": (0.0, 1.0, 0.0),
+    "yaw": (0.0, 0.0, 1.0),
+}
+
+PositiveFloat = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+NonNegFloat = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
+FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+Vec3 = tuple[FiniteFloat, FiniteFloat, FiniteFloat]
+
+
+class _Frozen(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+
+class BaseSpec(_Frozen):
+    """The rigid base (a box)."""
+
+    size_m: tuple[PositiveFloat, PositiveFloat, PositiveFloat]
+    """Box extent along base x (travel), y (left) and z (away from the rails) [m]."""
+    mass_kg: PositiveFloat
+    """Mass of the base body alone [kg]."""
+
+
+class JointSpec(_Frozen):
+    """One revolute joint of a limb."""
+
+    axis: AxisName
+    """Axis name in the joint's frame (roll = x, pitch = y, yaw = z)."""
+    mass_kg: NonNegFloat
+    """Actuator mass, a solid sphere centred on the joint [kg]."""
+    torque_limit_nm: PositiveFloat
+    """Peak actuator torque [N m]; enforced by the MuJoCo actuator."""
+    velocity_limit_rad_s: PositiveFloat
+    """Peak joint speed [rad/s]; planned motions must respect it."""
+    range_deg: tuple[FiniteFloat, FiniteFloat]
+    """Joint position limits [deg] about the zero configuration."""
+    armature_kgm2: NonNegFloat = 0.01
+    """Rotor inertia reflected to the joint [kg m^2] (stabilises the light wrist links)."""
+    damping_nms: NonNegFloat = 0.0
+    """Viscous joint damping [N m s/rad]."""
+    motor_radius_m: PositiveFloat = 0.04
+    """Radius of the sphere that carries the actuator mass and inertia [m]."""
+
+    @field_validator("range_deg")
+    @classmethod
+    def _range_ordered(cls, value: tuple[float, float]) -> tuple[float, float]:
+        if not value[0] < value[1]:
+            raise ValueError("lower limit must be below the upper limit")
+        if value[0] < -360.0 or value[1] > 360.0:
+            raise ValueError("limits must lie within [-360, 360] deg")
+        return value
+
+
+class GripperSpec(_Frozen):
+    """Sphere end-effector with peripheral contact points and a bounded grasp."""
+
+    sphere_radius_m: PositiveFloat
+    """Radius of the end-effector sphere [m]."""
+    sphere_mass_kg: PositiveFloat
+    """Mass of the sphere [kg] (explicit, never MuJoCo's default density)."""
+    peripheral_count: Annotated[int, Field(ge=0, le=12)]
+    """Number of small contact spheres on a ring around the contact point."""
+    peripheral_radius_m: PositiveFloat
+    """Radius of each peripheral sphere [m]."""
+    peripheral_ring_radius_m: PositiveFloat
+    """Distance of the peripheral spheres from the gripper axis [m]."""
+    peripheral_mass_kg: NonNegFloat
+    """Mass of each peripheral sphere [kg]."""
+    grasp_force_n: PositiveFloat
+    """Maximum grasping (adhesion) force [N]."""
+    friction: PositiveFloat = 1.0
+    """Sliding friction coefficient of gripper-rail contacts [-]."""
+
+    @property
+    def mass_kg(self) -> float:
+        """Total gripper mass [kg]."""
+        return self.sphere_mass_kg + self.peripheral_count * self.peripheral_mass_kg
+
+    @model_validator(mode="after")
+    def _peripherals_fit(self) -> GripperSpec:
+        if self.peripheral_count and self.peripheral_radius_m >= self.sphere_radius_m:
+            raise ValueError("peripheral_radius_m must be smaller than sphere_radius_m")
+        return self
+
+
+class LimbSpec(_Frozen):
+    """A 6-DOF limb: three proximal joints, three links, a spherical wrist."""
+
+    name: Annotated[str, Field(min_length=1, pattern=r"^[A-Za-z][A-Za-z0-9_]*$")]
+    """Limb name (e.g. LF, RF, LH, RH)."""
+    side: Side
+    """Which handrail of a pair the limb grasps (left = larger y)."""
+    mount_position_m: Vec3
+    """Hip point (intersection of axes 1 and 2) in the base frame [m]."""
+    mount_yaw_deg: FiniteFloat = 0.0
+    """Rotation of the limb frame about base z [deg]."""
+    link_lengths_m: tuple[PositiveFloat, PositiveFloat, PositiveFloat]
+    """Link 1 (hip -> knee), link 2 (knee -> wrist), link 3 (wrist -> end-effector) [m]."""
+    link_density_kg_m: PositiveFloat
+    """Linear density of the links, modelled as thin uniform rods [kg/m]."""
+    link_radius_m: PositiveFloat = 0.03
+    """Visual/collision radius of the link capsules [m]."""
+    joints: tuple[JointSpec, JointSpec, JointSpec, JointSpec, JointSpec, JointSpec]
+    """Joints 1-6 in chain order."""
+
+    @model_validator(mode="after")
+    def _geometry(self) -> LimbSpec:
+        axes = [j.axis for j in self.joints]
+        if axes[1] != axes[2]:
+            raise ValueError("joints: joints 2 and 3 must be parallel (same axis name)")
+        if axes[0] == axes[1]:
+            raise ValueError("joints: joint 1 must be perpendicular to joint 2")
+        if len(set(axes[3:])) != 3:
+            raise ValueError("joints: wrist axes 4-6 must be three distinct (orthogonal) axes")
+        if axes[1] == "yaw":
+            raise ValueError("joints: joints 2-3 must not be about the link axis (yaw)")
+        return self
+
+    @property
+    def mass_kg(self) -> float:
+        """Limb mass without the gripper [kg]."""
+        return sum(j.mass_kg for j in self.joints) + self.link_density_kg_m * sum(
+            self.link_lengths_m
+        )
+
+    @property
+    def reach_m(self) -> float:
+        """Hip-to-wrist-centre reach when stretched [m]."""
+        return self.link_lengths_m[0] + self.link_lengths_m[1]
+
+    def rotation_limb_to_base(self) -> np.ndarray:
+        """(3, 3) rotation of the limb frame in the base frame."""
+        c, s = math.cos(math.radians(self.mount_yaw_deg)), math.sin(math.radians(self.mount_yaw_deg))
+        return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+class RobotSpec(_Frozen):
+    """A multi-limbed robot: base, limbs and grippers (every limb has one gripper)."""
+
+    name: Annotated[str, Field(min_length=1, pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")]
+    """Robot name (used in model names and result keys)."""
+    description: str = ""
+    base: BaseSpec
+    gripper: GripperSpec
+    limbs: Annotated[tuple[LimbSpec, ...], Field(min_length=1)]
+
+    @model_validator(mode="after")
+    def _limbs(self) -> RobotSpec:
+        names = [limb.name for limb in self.limbs]
+        if len(set(names)) != len(names):
+            raise ValueError(f"limbs: limb names must be unique, got {names}")
+        sides = {limb.side for limb in self.limbs}
+        if sides != {"left", "right"}:
+            raise ValueError("limbs: at least one limb on each side (left and right) is needed")
+        return self
+
+    @property
+    def limb_names(self) -> tuple[str, ...]:
+        return tuple(limb.name for limb in self.limbs)
+
+    @property
+    def total_mass_kg(self) -> float:
+        """Base + limbs + grippers [kg]."""
+        return (
+            self.base.mass_kg
+            + sum(limb.mass_kg for limb in self.limbs)
+            + len(self.limbs) * self.gripper.mass_kg
+        )
+
+    def limb(self, name: str) -> LimbSpec:
+        for limb in self.limbs:
+            if limb.name == name:
+                return limb
+        raise KeyError(name)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain, JSON-serialisable form (stable key order: used in content hashes)."""
+        return self.model_dump(mode="json")
+
+
+def _format_validation_error(error: ValidationError, prefix: str = "") -> ConfigError:
+    first = error.errors()[0]
+    loc = ".".join(str(part) for part in first["loc"])
+    field = ".".join(p for p in (prefix, loc) if p)
+    message = first["msg"]
+    if message.startswith("Value error, "):
+        message = message[len("Value error, ") :]
+    if first["type"] == "extra_forbidden":
+        message = "unknown field"
+    elif first["type"] == "missing":
+        message = "required field is missing"
+    return ConfigError(field or prefix or "robot", message)
+
+
+def robot_from_dict(data: dict[str, Any], prefix: str = "") -> RobotSpec:
+    """Validate a robot description.
+
+    ``limb_defaults`` (optional) is merged into every entry of ``limbs`` so that
+    identical limbs are written once.
+
+    Raises:
+        ConfigError: naming the first offending field.
+    """
+    if not isinstance(data, dict):
+        raise ConfigError(prefix or "robot", "must be a table")
+    data = dict(data)
+    defaults = data.pop("limb_defaults", None)
+    if defaults is not None:
+        if not isinstance(defaults, dict):
+            raise ConfigError(_join(prefix, "limb_defaults"), "must be a table")
+        limbs = data.get("limbs")
+        if isinstance(limbs, list):
+            data["limbs"] = [
+                {**defaults, **limb} if isinstance(limb, dict) else limb for limb in limbs
+            ]
+    try:
+        return RobotSpec.model_validate(data)
+    except ValidationError as error:
+        raise _format_validation_error(error, prefix) from None
+
+
+def load_robot_toml(path: str | Path) -> RobotSpec:
+    """Load and validate a robot spec from a TOML file (safe parser: tomllib)."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ConfigError("robot", f"file not found: {path}") from None
+    except (OSError, UnicodeDecodeError) as error:
+        raise ConfigError("robot", f"cannot read {path}: {error}") from None
+    except tomllib.TOMLDecodeError as error:
+        raise ConfigError("robot", f"malformed TOML in {path}: {error}") from None
+    return robot_from_dict(data)
+
+
+def _join(prefix: str, name: str) -> str:
+    return f"{prefix}.{name}" if prefix else name

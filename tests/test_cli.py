@@ -1,0 +1,82 @@
+"""The CLI: JSON outputs, MJCF export, and one-line errors with exit code 2."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import mujoco
+import pytest
+
+from microgait.robots import builtin_path
+
+
+def run(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "microgait.cli", *args], capture_output=True, text=True, timeout=120
+    )
+
+
+def assert_one_line_error(result: subprocess.CompletedProcess, *words: str) -> None:
+    assert result.returncode == 2, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1, result.stderr
+    assert "Traceback" not in result.stderr
+    for word in words:
+        assert word in lines[0]
+
+
+def test_course_json() -> None:
+    result = run("course", "--seed", "3", "--json")
+    assert result.returncode == 0
+    data = json.loads(result.stdout)
+    assert data["seed"] == 3
+    first = data["anchors"][0]
+    assert set(first) == {"id", "pair", "side", "position", "quaternion"}
+    assert first["side"] in ("left", "right") and len(first["quaternion"]) == 4
+
+
+def test_scene_writes_loadable_mjcf(tmp_path: Path) -> None:
+    out = tmp_path / "world.xml"
+    result = run("scene", "--robot", "rpp", "--course-seed", "1", "--out", str(out))
+    assert result.returncode == 0, result.stderr
+    model = mujoco.MjModel.from_xml_path(str(out))
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home"))
+    mujoco.mj_forward(model, data)
+    assert data.ncon == 20
+    assert model.nu == 28
+
+
+@pytest.mark.parametrize("command", [[], ["course"], ["scene"]])
+def test_help(command: list[str]) -> None:
+    result = run(*command, "--help")
+    assert result.returncode == 0 and "Usage" in result.stdout
+
+
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["course", "--seed", "-3"], ["--seed", "non-negative"]),
+        (["course", "--seed", "2.5"], ["--seed"]),
+        (["course"], ["--seed"]),
+        (["scene", "--robot", "hexapod9", "--course-seed", "1", "--out", "x.xml"], ["robot", "hexapod9"]),
+        (["scene", "--robot", "ypp", "--course-seed", "x", "--out", "x.xml"], ["--course-seed"]),
+        (["frobnicate"], ["frobnicate"]),
+    ],
+)
+def test_bad_values_are_one_line_errors(args: list[str], words: list[str]) -> None:
+    assert_one_line_error(run(*args), *words)
+
+
+def test_malformed_and_invalid_robot_toml(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_text("name = 'x'\n[base\n")
+    assert_one_line_error(run("scene", "--robot", str(bad), "--course-seed", "1", "--out", str(tmp_path / "o.xml")), "malformed TOML")
+    negative = tmp_path / "neg.toml"
+    negative.write_text(builtin_path("ypp").read_text().replace("mass_kg = 200.0", "mass_kg = -200.0"))
+    assert_one_line_error(run("scene", "--robot", str(negative), "--course-seed", "1", "--out", str(tmp_path / "o.xml")), "base.mass_kg")
+    missing = tmp_path / "nope.toml"
+    assert_one_line_error(run("scene", "--robot", str(missing), "--course-seed", "1", "--out", str(tmp_path / "o.xml")), "not found")
