@@ -16,7 +16,7 @@ from scipy.spatial.transform import Rotation
 from microgait.control.ik import LimbIK
 from microgait.courses.anchors import Anchor, Course
 from microgait.errors import KinematicsError
-from microgait.planning.stride_goal import base_pose_from_contacts
+from microgait.planning.stride_goal import base_pose_from_contacts, grasp_rotation
 from microgait.robots.mjcf import (
     RAIL_CONAFFINITY,
     RAIL_CONTYPE,
@@ -34,22 +34,6 @@ DEFAULT_STANCE_LENGTH_M = 0.9
 #: the soft contacts under the 260 N adhesion, so the start state is at rest.
 INITIAL_PRELOAD_M = 0.002
 _RAIL_RGBA = (0.75, 0.75, 0.72, 1.0)
-
-
-def grasp_rotation(anchor: Anchor, hip_world: np.ndarray) -> np.ndarray:
-    """Tool frame for grasping ``anchor`` from a hip at ``hip_world`` (3,).
-
-    z = the contact normal; x = the hip-to-anchor direction projected on the rail
-    plane (the gripper "points" away from the hip about the normal), which keeps
-    the wrist away from large twists.
-    """
-    z = anchor.normal
-    d = anchor.position - hip_world
-    x = d - (d @ z) * z
-    if np.linalg.norm(x) < 1e-9:
-        x = anchor.rotation[:, 0]
-    x = x / np.linalg.norm(x)
-    return np.column_stack([x, np.cross(z, x), z])
 
 
 def gripper_centre_at(anchor: Anchor, robot: RobotSpec, preload_m: float = 0.0) -> np.ndarray:

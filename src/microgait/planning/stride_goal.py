@@ -10,8 +10,12 @@ fixed clearance offset from the plane, determined by the nominal gait posture."
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from microgait.courses.anchors import Anchor
 
 _WORLD_X = np.array([1.0, 0.0, 0.0])
 _WORLD_Z = np.array([0.0, 0.0, 1.0])
@@ -65,3 +69,19 @@ def base_pose_from_contacts(
     y_axis = np.cross(z_axis, x_axis)
     rotation = np.column_stack([x_axis, y_axis, z_axis])
     return centroid + height_m * z_axis, rotation
+
+
+def grasp_rotation(anchor: "Anchor", hip_world: np.ndarray) -> np.ndarray:
+    """Tool frame for grasping ``anchor`` from a hip at ``hip_world`` (3,).
+
+    z = the contact normal; x = the hip-to-anchor direction projected on the rail
+    plane (the gripper "points" away from the hip about the normal), which keeps
+    the wrist away from large twists.
+    """
+    z = anchor.normal
+    d = anchor.position - hip_world
+    x = d - (d @ z) * z
+    if np.linalg.norm(x) < 1e-9:
+        x = anchor.rotation[:, 0]
+    x = x / np.linalg.norm(x)
+    return np.column_stack([x, np.cross(z, x), z])

@@ -24,6 +24,9 @@ from microgait.robots.spec import AXIS_VECTORS, LimbSpec, RobotSpec
 GRIPPER_CONTYPE, GRIPPER_CONAFFINITY = 1, 2
 RAIL_CONTYPE, RAIL_CONAFFINITY = 2, 1
 
+#: Contact detection band of gripper geoms [m] (see add_gripper).
+GRIPPER_GAP_M = 0.005
+
 _LINK_RGBA = (0.55, 0.6, 0.65, 1.0)
 _MOTOR_RGBA = (0.25, 0.3, 0.35, 1.0)
 _GRIPPER_RGBA = (0.9, 0.55, 0.1, 1.0)
@@ -139,6 +142,9 @@ def _add_limb(spec: mujoco.MjSpec, base: mujoco.MjsBody, robot: RobotSpec, limb:
                 size=[limb.link_radius_m * (0.6 if index == 6 else 1.0), 0, 0],
                 rgba=list(_LINK_RGBA),
             )
+        if index == 1:
+            # force/torque at the hip: the wrench between the limb and the base
+            body.add_site(name=f"{limb.name}_hip_ft", size=[0.012, 0, 0], group=5)
         parent = body
     add_gripper(spec, parent, limb, L3, robot)
 
@@ -155,6 +161,9 @@ def add_gripper(spec, parent, limb: LimbSpec, L3: float, robot: RobotSpec) -> No
         conaffinity=GRIPPER_CONAFFINITY,
         condim=3,
         friction=[g.friction, 0.005, 0.0001],
+        # Detection band: contacts within the gap are inactive for the solver but the
+        # adhesion acts on them, so a gripper a few mm short of its rail still engages.
+        gap=GRIPPER_GAP_M,
     )
     gripper.add_geom(
         name=f"{limb.name}_gripper_sphere",
@@ -240,6 +249,14 @@ def add_robot(spec: mujoco.MjSpec, robot: RobotSpec) -> mujoco.MjsBody:
             objname=f"{limb.name}_range",
         )
         rangefinder.intprm[0] = 1  # data="dist": distance along the gripper axis [m]
+    for limb in robot.limbs:
+        for kind, sensor_type in (("force", mujoco.mjtSensor.mjSENS_FORCE), ("torque", mujoco.mjtSensor.mjSENS_TORQUE)):
+            spec.add_sensor(
+                name=f"{limb.name}_hip_{kind}",
+                type=sensor_type,
+                objtype=mujoco.mjtObj.mjOBJ_SITE,
+                objname=f"{limb.name}_hip_ft",
+            )
     return base
 
 
@@ -277,6 +294,9 @@ class RobotIndex:
         gripper_body: (n_limbs,) gripper body ids.
         ee_site: (n_limbs,) end-effector site ids.
         touch_adr / range_adr: (n_limbs,) sensordata addresses.
+        hip_force_adr / hip_torque_adr: (n_limbs,) sensordata addresses of the hip
+            force/torque sensors (the wrench the base exerts on link 1, in the hip site frame).
+        hip_site: (n_limbs,) hip force/torque site ids. limb_body: (n_limbs,) link-1 body ids.
         base_body: base body id. n_limbs: number of limbs.
     """
 
@@ -288,6 +308,10 @@ class RobotIndex:
     ee_site: np.ndarray
     touch_adr: np.ndarray
     range_adr: np.ndarray
+    hip_force_adr: np.ndarray
+    hip_torque_adr: np.ndarray
+    hip_site: np.ndarray
+    limb_body: np.ndarray
     base_body: int
     n_limbs: int
 
@@ -317,6 +341,10 @@ class RobotIndex:
             ee_site=ids(mujoco.mjtObj.mjOBJ_SITE, [f"{n}_ee" for n in names]),
             touch_adr=model.sensor_adr[ids(sensor, [f"{n}_touch" for n in names])].copy(),
             range_adr=model.sensor_adr[ids(sensor, [f"{n}_range" for n in names])].copy(),
+            hip_force_adr=model.sensor_adr[ids(sensor, [f"{n}_hip_force" for n in names])].copy(),
+            hip_torque_adr=model.sensor_adr[ids(sensor, [f"{n}_hip_torque" for n in names])].copy(),
+            hip_site=ids(mujoco.mjtObj.mjOBJ_SITE, [f"{n}_hip_ft" for n in names]),
+            limb_body=ids(mujoco.mjtObj.mjOBJ_BODY, [f"{n}_link1" for n in names]),
             base_body=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "base"),
             n_limbs=len(names),
         )

@@ -1,0 +1,151 @@
+"""Gait parameters (every knob of the planner, with units) and the study's named conditions.
+
+The paper's baseline: opt swing order, 30 % overlap of the shorter swing of each
+overlapping pair, stride 0.6 m, maximum base travel speed 0.15 m/s, nominal base height
+0.8 m. Parameters the paper does not give a number for carry documented defaults
+(docs/decisions.md).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from microgait.errors import ConfigError
+
+PositiveFloat = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+NonNegFloat = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
+Fraction = Annotated[float, Field(ge=0.0, le=1.0, allow_inf_nan=False)]
+
+SwingOrderPolicy = Literal["opt", "amble", "trot"]
+
+
+class GaitParams(BaseModel):
+    """All gait parameters of one trial."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    swing_order: SwingOrderPolicy = "opt"
+    """Swing-order policy: opt (best contact configuration score), amble, trot."""
+    overlap: Literal["opt"] | Fraction = 0.3
+    """Phase overlap of swings (1-2) and (3-4) as a fraction of the shorter swing, or opt."""
+    max_overlap: Fraction = 0.5
+    """Largest overlap the opt policy may choose [-]."""
+    stride_length_m: PositiveFloat = 0.6
+    """Prescribed stride length [m]."""
+    max_base_speed_m_s: PositiveFloat = 0.15
+    """Maximum base travel speed [m/s] (the trapezoid's cruise speed cap)."""
+    base_height_m: PositiveFloat = 0.8
+    """Nominal base height: clearance of the base frame from the contact plane [m]."""
+    stance_length_m: PositiveFloat = 0.9
+    """Distance between hind and front anchors of the start stance [m]."""
+    base_blend_fraction: Annotated[float, Field(gt=0.0, le=0.5)] = 0.3
+    """Duration of each polynomial blend of the base trapezoid, as a fraction of the stride."""
+    swing_speed_limit_m_s: PositiveFloat = 1.0
+    """Peak end-effector speed allowed during a swing [m/s]."""
+    swing_clearance_m: PositiveFloat = 0.05
+    """Normal retreat / approach distance and transit offset along the contact z-axis [m]."""
+    transit_lift_m: NonNegFloat = 0.05
+    """Extra mid-transit lift along the interpolated contact z-axis [m] (0 at both ends)."""
+    release_time_s: PositiveFloat = 0.2
+    """Duration of the release stage sigma_1 [s]."""
+    grasp_time_s: PositiveFloat = 0.2
+    """Duration of the grasp stage sigma_5 [s]."""
+    approach_preload_m: NonNegFloat = 0.003
+    """Depth into the rail at which the normal approach ends [m] (engages the adhesion)."""
+    singularity_threshold: PositiveFloat = 0.02
+    """Inverse condition number below which a key-stage configuration is near-singular."""
+    self_collision_margin_m: NonNegFloat = 0.01
+    """Minimum clearance between limb (and base) capsules along a planned stride [m]."""
+    anchor_search_pairs: Annotated[int, Field(ge=0, le=5)] = 2
+    """How many pairs before/after the nominal target the plan modification may try."""
+    planning_rate_hz: PositiveFloat = 50.0
+    """Rate of whole-body IK samples, interpolated to the 1 kHz controller [Hz]."""
+    kp_per_s2: PositiveFloat = 1.0e4
+    """Computed-torque proportional gain (inertia-scaled) [1/s^2]."""
+    kd_per_s: PositiveFloat = 200.0
+    """Computed-torque derivative gain (inertia-scaled) [1/s]."""
+    wrench_margin_threshold_n: float = 0.0
+    """The monitor stops the trial when the wrench margin falls below this [N]."""
+    score_w_a: NonNegFloat = 1.0 / 3.0
+    score_w_s: NonNegFloat = 1.0 / 3.0
+    score_w_b: NonNegFloat = 1.0 / 3.0
+    score_dx_m: NonNegFloat = 0.01
+    score_dtheta_rad: NonNegFloat = 0.01
+
+    @field_validator("overlap", mode="before")
+    @classmethod
+    def _overlap(cls, value: Any) -> Any:
+        if isinstance(value, str) and value != "opt":
+            try:
+                return float(value)
+            except ValueError:
+                raise ValueError("must be 'opt' or a fraction in [0, 1]") from None
+        return value
+
+    def to_dict(self) -> dict[str, Any]:
+        return self.model_dump(mode="json")
+
+
+#: The study's gait conditions, each one change from the baseline (methods.tex).
+CONDITIONS: dict[str, dict[str, Any]] = {
+    "baseline": {},
+    "amble": {"swing_order": "amble"},
+    "trot": {"swing_order": "trot"},
+    "overlap-opt": {"overlap": "opt"},
+    "overlap-50": {"overlap": 0.5},
+    "stride-short": {"stride_length_m": 0.3},
+    "speed-slow": {"max_base_speed_m_s": 0.10},
+    "posture-low": {"base_height_m": 0.6},
+}
+
+
+def gait_from_dict(data: dict[str, Any], field_prefix: str = "gait") -> GaitParams:
+    """Validate gait parameters, raising ConfigError naming the field."""
+    try:
+        return GaitParams.model_validate(data)
+    except ValidationError as error:
+        first = error.errors()[0]
+        loc = ".".join(str(p) for p in first["loc"] if not str(p).startswith("function-"))
+        loc = loc.split(".")[0] if loc else ""
+        message = "unknown parameter" if first["type"] == "extra_forbidden" else first["msg"]
+        message = message.removeprefix("Value error, ")
+        raise ConfigError(f"{field_prefix}.{loc}" if loc else field_prefix, message) from None
+
+
+def condition_params(name: str, overrides: dict[str, Any] | None = None) -> GaitParams:
+    """Gait parameters of a named condition, with optional overrides (``--set``)."""
+    if name not in CONDITIONS:
+        raise ConfigError("condition", f"unknown condition {name!r} (one of {', '.join(CONDITIONS)})")
+    return gait_from_dict({**CONDITIONS[name], **(overrides or {})})
+
+
+def parse_set_option(items: tuple[str, ...] | list[str]) -> dict[str, Any]:
+    """Parse ``key=value`` strings (``--set``) into typed overrides of GaitParams fields."""
+    fields = GaitParams.model_fields
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, raw = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise ConfigError("--set", f"expected key=value, got {item!r}")
+        if key not in fields:
+            raise ConfigError(f"--set {key}", "unknown gait parameter")
+        raw = raw.strip()
+        value: Any = raw
+        if key not in ("swing_order", "overlap"):
+            try:
+                number = float(raw)
+            except ValueError:
+                raise ConfigError(f"--set {key}", f"must be a number, got {raw!r}") from None
+            if not math.isfinite(number):
+                raise ConfigError(f"--set {key}", f"must be finite, got {raw!r}")
+            annotation = str(fields[key].annotation)
+            if "int" in annotation and number.is_integer():
+                value = int(number)
+            else:
+                value = number
+        out[key] = value
+    return out
