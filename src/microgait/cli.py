@@ -112,5 +112,128 @@ def scene(robot_name: str, course_seed: int, base_height: float, out: Path) -> N
     click.echo(f"wrote {out} ({world.model.nbody} bodies, {world.model.nu} actuators)")
 
 
+@main.command()
+@click.option(
+    "--input",
+    "input_path",
+    required=True,
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Stance JSON: contacts, friction, push_force, grasp_force, optional directions/wrench/weights.",
+)
+@click.option("--json", "as_json", is_flag=True, help="Print the analysis as one JSON object.")
+def wrench(input_path: Path, as_json: bool) -> None:
+    """Analyse a stance by hand: support functions, wrench membership and margin, score."""
+    from microgait.wrench import analyse_stance, format_stance_report, load_stance_file
+
+    result = analyse_stance(load_stance_file(input_path))
+    click.echo(json.dumps(result) if as_json else format_stance_report(result))
+
+
+@main.command()
+@click.option(
+    "--robot", "robot_name", required=True, help="Built-in robot (ypp, rpp) or a robot TOML file."
+)
+@click.option("--course-seed", required=True, callback=_seed, help="Course seed.")
+@click.option("--condition", default="baseline", show_default=True, help="Gait condition name.")
+@click.option(
+    "--set",
+    "overrides",
+    multiple=True,
+    metavar="KEY=VALUE",
+    help="Override a gait parameter (repeatable), e.g. --set stride_length_m=0.4.",
+)
+@click.option(
+    "--strides",
+    type=click.IntRange(min=1),
+    default=None,
+    help="Stop after N strides (a short traversal) instead of 10 m.",
+)
+@click.option("--json", "as_json", is_flag=True, help="Print the result as one JSON object.")
+@click.option(
+    "--video",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Render the trial headless to this MP4 (needs microgait[video]).",
+)
+@click.option("--view", is_flag=True, help="Open MuJoCo's interactive viewer on the running trial.")
+@click.option(
+    "--plot",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Write time series (wrench vs feasible-set margin, contacts, base speed) to PNG.",
+)
+@click.option(
+    "--wall-budget",
+    type=click.FloatRange(min=0, min_open=True),
+    default=None,
+    help="Wall-time budget [s]; past it the trial ends as timeout.",
+)
+def trial(
+    robot_name, course_seed, condition, overrides, strides, as_json, video, view, plot, wall_budget
+) -> None:
+    """Run one 10 m traversal of ROBOT on the course of COURSE_SEED."""
+    from microgait.execution.session import run_cli_trial
+    from microgait.planning.gait import condition_params, parse_set_option
+    from microgait.robots import load_robot
+
+    robot = load_robot(robot_name)
+    gait = condition_params(condition, parse_set_option(overrides))
+    result = run_cli_trial(
+        robot,
+        course_seed,
+        gait,
+        condition,
+        strides=strides,
+        video=video,
+        view=view,
+        plot=plot,
+        wall_budget_s=wall_budget,
+        live=not as_json,
+    )
+    if as_json:
+        click.echo(json.dumps(result.to_dict()))
+    else:
+        click.echo(result.summary())
+
+
+@main.command()
+@click.option("--config", "config_path", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Study TOML file (default: the paper's study).")
+@click.option("--quick", is_flag=True, help="A small study (2 courses, both robots, all conditions, 2 m).")
+@click.option("--robots", default=None, help="Comma-separated robots, e.g. ypp,rpp.")
+@click.option("--conditions", default=None, help="Comma-separated conditions, e.g. baseline,speed-slow.")
+@click.option("--courses", default=None, help="Half-open range of course seeds A:B, e.g. 0:100.")
+@click.option("--workers", type=click.IntRange(min=1), default=None, help="Worker processes (default: all cores).")
+@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path),
+              help="Study directory (ledger trials.sqlite, report).")
+@click.option("--no-progress", is_flag=True, help="No progress bar.")
+def study(config_path, quick, robots, conditions, courses, workers, out_dir, no_progress) -> None:
+    """Run a design study (resumable: finished trials are skipped) and write its report."""
+    from microgait.study.config import apply_overrides, default_study, load_study, quick_study
+    from microgait.study.runner import run_study
+
+    if config_path is not None and quick:
+        raise ConfigError("--quick", "cannot be combined with --config")
+    definition = load_study(config_path) if config_path else (quick_study() if quick else default_study())
+    definition = apply_overrides(definition, robots=robots, conditions=conditions, courses=courses, workers=workers)
+    summary = run_study(definition, out_dir, workers=workers, progress=not no_progress)
+    click.echo(
+        f"{summary.total} trials ({summary.skipped} already done, {summary.ran} run) in "
+        f"{summary.wall_time_s:.0f} s: {summary.succeeded} succeeded, {summary.failed} failed "
+        f"{dict(summary.failure_reasons) if summary.failure_reasons else ''}".rstrip()
+    )
+    click.echo(f"report: {out_dir / 'report.md'}")
+
+
+@main.command()
+@click.argument("out_dir", type=click.Path(file_okay=False, path_type=Path))
+def report(out_dir: Path) -> None:
+    """(Re)write the report of a study directory: tables, statistics, heatmaps."""
+    from microgait.study.report import write_report
+
+    for path in write_report(out_dir):
+        click.echo(str(path))
+
+
 if __name__ == "__main__":  # pragma: no cover
     main()

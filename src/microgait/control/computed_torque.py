@@ -22,8 +22,9 @@ from microgait.robots.spec import RobotSpec
 #: Default proportional gain [1/s^2] (inertia-scaled): stiff enough that the closed chain
 #: of four anchored limbs and the base tracks the plan (see docs/decisions.md).
 DEFAULT_KP = 1.0e4
-#: Default derivative gain [1/s] (damping ratio 1 at DEFAULT_KP).
-DEFAULT_KD = 200.0
+#: Default derivative gain [1/s]: over-damped for a limb alone, it damps the ~2 Hz mode of
+#: the heavy base on its stance limbs (200 left it oscillating +-10 mm; 1000 chatters).
+DEFAULT_KD = 600.0
 
 
 @dataclass(frozen=True)

@@ -65,10 +65,11 @@ class GaitParams(BaseModel):
     """Rate of whole-body IK samples, interpolated to the 1 kHz controller [Hz]."""
     kp_per_s2: PositiveFloat = 1.0e4
     """Computed-torque proportional gain (inertia-scaled) [1/s^2]."""
-    kd_per_s: PositiveFloat = 200.0
+    kd_per_s: PositiveFloat = 600.0
     """Computed-torque derivative gain (inertia-scaled) [1/s]."""
-    wrench_margin_threshold_n: float = 0.0
-    """The monitor stops the trial when the wrench margin falls below this [N]."""
+    wrench_residual_threshold_n: NonNegFloat = 130.0
+    """Stability threshold of the monitor: the trial stops when the motion-induced wrench
+    lies farther than this outside the feasible set (residual, normalized wrench space) [N]."""
     score_w_a: NonNegFloat = 1.0 / 3.0
     score_w_s: NonNegFloat = 1.0 / 3.0
     score_w_b: NonNegFloat = 1.0 / 3.0

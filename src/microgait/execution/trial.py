@@ -1,0 +1,538 @@
+"""One trial: a 10 m traversal planned stride by stride and executed at 1 kHz in MuJoCo.
+
+Event-driven planning: when the executor finishes a stride it asks the planner for the
+next one (the request propagates from the low level up through the coordination layer to
+the stride goal). Within a stride the joint targets come from the whole-body IK at the
+planning rate, interpolated with cubic splines to the 1 kHz computed-torque controller;
+grippers release at the start of sigma_1 and grasp at the start of sigma_5. After every
+re-grasp the limb's stance targets are re-solved against where its gripper actually is.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import mujoco
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from microgait import __version__
+from microgait.control.computed_torque import ComputedTorqueController, ControlGains
+from microgait.courses import generate_course
+from microgait.execution.monitor import (
+    WRENCH_CHECK_EVERY,
+    GraspMonitor,
+    WrenchMonitor,
+)
+from microgait.execution.scene import Scene, build_scene
+from microgait.metrics import MetricAccumulator
+from microgait.planning.gait import GaitParams
+from microgait.planning.stride import (
+    LimbContact,
+    PlanningFailure,
+    StridePlanner,
+    StanceState,
+    StridePlan,
+)
+from microgait.robots.spec import RobotSpec
+from microgait.wrench import ContactModel
+
+#: Distance the base must advance along x for success [m].
+TRAVERSAL_M = 10.0
+#: Duration over which a re-solved stance target blends in after a re-grasp [s].
+REGRASP_BLEND_S = 0.2
+#: Rate of the swing limbs' world-frame feedback (IK against the measured base pose) [steps].
+SWING_FEEDBACK_EVERY = 10
+#: Low-pass gain of that feedback per update (time constant ~ every / gain ms).
+SWING_FEEDBACK_GAIN = 0.25
+
+FAILURE_REASONS = (
+    "planning",
+    "grasp_lost",
+    "wrench_infeasible",
+    "self_collision",
+    "diverged",
+    "timeout",
+)
+
+
+def versions() -> dict[str, str]:
+    """Versions stored with every result."""
+    return {"microgait": __version__, "mujoco": mujoco.__version__, "numpy": np.__version__}
+
+
+@dataclass
+class TrialResult:
+    """Outcome of one trial (``to_dict`` is the JSON of ``microgait trial --json``)."""
+
+    robot: str
+    condition: str
+    course_seed: int
+    success: bool
+    failure_reason: str | None
+    failure_detail: str | None
+    distance_m: float
+    traversal_time_s: float
+    strides: int
+    sim_steps: int
+    wall_time_s: float
+    params: dict[str, Any]
+    metrics: dict[str, Any]
+    min_wrench_margin_n: float = float("nan")
+    versions: dict[str, str] = field(default_factory=versions)
+
+    def summary(self) -> str:
+        """A readable multi-line summary."""
+        status = "success" if self.success else f"FAILED ({self.failure_reason})"
+        lines = [
+            f"{self.robot} / {self.condition} / course {self.course_seed}: {status}",
+            f"  distance {self.distance_m:.2f} m in {self.traversal_time_s:.1f} s simulated, "
+            f"{self.strides} strides, {self.sim_steps} steps, {self.wall_time_s:.1f} s wall",
+        ]
+        if self.failure_detail:
+            lines.append(f"  reason: {self.failure_detail}")
+        for key, value in self.metrics.items():
+            if isinstance(value, float) and math.isfinite(value):
+                lines.append(f"  {key:<20} {value:12.4g}")
+        return "\n".join(lines)
+
+    def to_dict(self) -> dict[str, Any]:
+        def clean(value: Any) -> Any:
+            if isinstance(value, float) and not math.isfinite(value):
+                return None
+            return value
+
+        return {
+            "robot": self.robot,
+            "condition": self.condition,
+            "course_seed": self.course_seed,
+            "success": self.success,
+            "failure_reason": self.failure_reason,
+            "failure_detail": self.failure_detail,
+            "distance_m": self.distance_m,
+            "traversal_time_s": self.traversal_time_s,
+            "strides": self.strides,
+            "sim_steps": self.sim_steps,
+            "wall_time_s": self.wall_time_s,
+            "min_wrench_margin_n": clean(self.min_wrench_margin_n),
+            "params": self.params,
+            "versions": self.versions,
+            "metrics": {k: clean(v) for k, v in self.metrics.items()},
+        }
+
+
+class _TrialEnd(Exception):
+    def __init__(self, reason: str | None, detail: str | None = None) -> None:
+        self.reason = reason
+        self.detail = detail
+
+
+@dataclass
+class TrialOptions:
+    """Budgets and optional outputs of a trial.
+
+    Attributes:
+        wall_time_budget_s: wall-clock budget [s] (None: unlimited); past it -> timeout.
+        sim_time_budget_s: simulated-time budget [s] (None: 4x the planned need, set at start).
+        max_strides: stop after this many strides (None: until the traversal is done).
+        traversal_m: distance the base must advance for success [m].
+        progress: called with (distance_m, stride, sim_time_s) about 10 times per second.
+        frame_callback: called with (model, data) at ``frame_rate_hz`` (video, viewer).
+        record_every: keep a time series every N steps for plots (0: none).
+    """
+
+    wall_time_budget_s: float | None = None
+    sim_time_budget_s: float | None = None
+    max_strides: int | None = None
+    traversal_m: float = TRAVERSAL_M
+    progress: Callable[[float, int, float], None] | None = None
+    frame_callback: Callable[[mujoco.MjModel, mujoco.MjData], None] | None = None
+    frame_rate_hz: float = 30.0
+    record_every: int = 0
+
+
+class TrialRunner:
+    """Executes one trial (see :func:`run_trial`)."""
+
+    def __init__(
+        self,
+        robot: RobotSpec,
+        course_seed: int,
+        gait: GaitParams,
+        condition: str,
+        options: TrialOptions | None = None,
+        scene: Scene | None = None,
+    ) -> None:
+        self.robot = robot
+        self.course_seed = course_seed
+        self.gait = gait
+        self.condition = condition
+        self.options = options or TrialOptions()
+        self.course = generate_course(course_seed)
+        self.scene = scene or build_scene(
+            robot, self.course, gait.base_height_m, gait.stance_length_m
+        )
+        self.model = self.scene.model
+        self.data = self.scene.new_data()
+        self.index = self.scene.index
+        self.dt = float(self.model.opt.timestep)
+        self.controller = ComputedTorqueController(
+            self.model, self.index, robot, ControlGains(gait.kp_per_s2, gait.kd_per_s)
+        )
+        self.planner = StridePlanner(robot, self.course, gait)
+        self.metrics = MetricAccumulator(self.dt, robot.total_mass_kg)
+        g = robot.gripper
+        self.contact_model = ContactModel(
+            friction_coefficient=g.friction, grasp_force_n=g.grasp_force_n
+        )
+        self.grasp_monitor = GraspMonitor(len(robot.limbs))
+        self.wrench_monitor = WrenchMonitor(self.contact_model, gait.wrench_residual_threshold_n)
+        self.steps = 0
+        self.strides = 0
+        self.min_margin = float("inf")
+        self.series: list[tuple] = []
+        self.x_start = float(self.data.qpos[0])
+        self.stance_mask = np.ones(len(robot.limbs), dtype=bool)
+        self.swinging_free = np.zeros(len(robot.limbs), dtype=bool)
+        self.in_swing = np.zeros(len(robot.limbs), dtype=bool)
+        self.correction = np.zeros(6 * len(robot.limbs))
+        self._q_cmd = np.zeros(6 * len(robot.limbs))
+
+    # -- helpers -----------------------------------------------------------------------
+    def _measured_contact(self, k: int, anchor) -> LimbContact:
+        site = self.index.ee_site[k]
+        return LimbContact(
+            anchor,
+            self.data.site_xpos[site].copy(),
+            self.data.site_xmat[site].reshape(3, 3).copy(),
+        )
+
+    def _initial_stance(self) -> StanceState:
+        contacts = {
+            limb.name: self._measured_contact(k, self.scene.start_anchors[limb.name])
+            for k, limb in enumerate(self.robot.limbs)
+        }
+        base_R = self.data.xmat[self.index.base_body].reshape(3, 3).copy()
+        return StanceState(
+            self.data.qpos[0:3].copy(),
+            base_R,
+            contacts,
+            self.data.qpos[self.index.qpos_limb].copy(),
+        )
+
+    def _distance(self) -> float:
+        return float(self.data.qpos[0]) - self.x_start
+
+    # -- main loop ---------------------------------------------------------------------
+    def run(self) -> TrialResult:
+        wall0 = time.perf_counter()
+        reason: str | None = None
+        detail: str | None = None
+        traversal_time: float | None = None
+        stance = self._initial_stance()
+        try:
+            while True:
+                if (
+                    self.options.max_strides is not None
+                    and self.strides >= self.options.max_strides
+                ):
+                    break
+                try:
+                    plan = self.planner.plan(stance)
+                except PlanningFailure as failure:
+                    raise _TrialEnd(failure.reason, failure.detail) from None
+                stance = self._execute(plan, stance, wall0)
+                self.strides += 1
+                if self._distance() >= self.options.traversal_m:
+                    break
+            if self._distance() >= self.options.traversal_m or self.options.max_strides is not None:
+                traversal_time = self.data.time
+        except _TrialEnd as end:
+            reason, detail = end.reason, end.detail
+            if reason is None:  # reached 10 m mid-stride
+                traversal_time = self.data.time
+        success = reason is None and (
+            self._distance() >= self.options.traversal_m or self.options.max_strides is not None
+        )
+        return TrialResult(
+            robot=self.robot.name,
+            condition=self.condition,
+            course_seed=self.course_seed,
+            success=success,
+            failure_reason=reason,
+            failure_detail=detail,
+            distance_m=self._distance(),
+            traversal_time_s=float(self.data.time),
+            strides=self.strides,
+            sim_steps=self.steps,
+            wall_time_s=time.perf_counter() - wall0,
+            params=self.gait.to_dict(),
+            metrics=self.metrics.result(traversal_time if success else None),
+            min_wrench_margin_n=self.min_margin,
+        )
+
+    def _spline(self, plan: StridePlan, n_steps: int):
+        t = np.arange(n_steps) * self.dt
+        spline = CubicSpline(plan.times, plan.q, axis=0, bc_type="clamped")
+        return spline(t), spline(t, 1), spline(t, 2)
+
+    def _execute(self, plan: StridePlan, stance: StanceState, wall0: float) -> StanceState:
+        model, data, idx, opts = self.model, self.data, self.index, self.options
+        n_steps = int(round(plan.duration_s / self.dt)) + 1
+        q_des, qd_des, qdd_des = self._spline(plan, n_steps)
+        limbs = self.robot.limb_names
+        # events: (step, kind, limb index)
+        events: list[tuple[int, int, int]] = []
+        for k, name in enumerate(limbs):
+            swing = plan.swings[name]
+            start = plan.schedule.swing_window(name)[0]
+            st = start + swing.stage_times
+            events += [
+                (int(round(st[0] / self.dt)), 0, k),  # release: adhesion off
+                (int(round(st[1] / self.dt)), 1, k),  # gripper free (sigma_2 starts)
+                (int(round(st[4] / self.dt)), 2, k),  # grasp: adhesion on
+                (min(int(round(st[5] / self.dt)), n_steps - 1), 3, k),  # grasp done
+            ]
+        events.sort()
+        contacts = dict(stance.contacts)
+        for t0, t1, score in plan.configurations:
+            self.metrics.add_configuration_score(score, t1 - t0)
+        ev = 0
+        sim_budget = opts.sim_time_budget_s
+        wall_budget = opts.wall_time_budget_s
+        frame_every = (
+            max(1, int(round(1.0 / (opts.frame_rate_hz * self.dt)))) if opts.frame_callback else 0
+        )
+        progress_every = int(round(0.1 / self.dt))
+        hip_f, hip_t = idx.hip_force_adr, idx.hip_torque_adr
+        for s in range(n_steps):
+            while ev < len(events) and events[ev][0] <= s:
+                _, kind, k = events[ev]
+                ev += 1
+                self._event(kind, k, plan, contacts, q_des, qd_des, qdd_des, s)
+            if s % SWING_FEEDBACK_EVERY == 0 and self.in_swing.any():
+                self._swing_feedback(plan, q_des, s)
+            np.add(q_des[s], self.correction, out=self._q_cmd)
+            mujoco.mj_step1(model, data)
+            tau = self.controller.apply(data, self._q_cmd, qd_des[s], qdd_des[s])
+            mujoco.mj_step2(model, data)
+            self.steps += 1
+            # divergence: MuJoCo's auto-reset is disabled; a bad state ends the trial
+            if (
+                data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number
+                or not np.isfinite(data.qacc).all()
+            ):
+                raise _TrialEnd(
+                    "diverged", f"non-finite or huge acceleration at t={data.time:.3f} s"
+                )
+            self._record_step(tau, hip_f, hip_t)
+            if s % WRENCH_CHECK_EVERY == 0:
+                self._check_wrench(contacts)
+            lost = self.grasp_monitor.update(
+                data.sensordata[idx.touch_adr], data.sensordata[idx.range_adr], self.stance_mask
+            )
+            if lost is not None:
+                raise _TrialEnd("grasp_lost", f"limb {limbs[lost]} detached at t={data.time:.3f} s")
+            if frame_every and self.steps % frame_every == 0:
+                opts.frame_callback(model, data)
+            if self.steps % progress_every == 0:
+                if opts.progress:
+                    opts.progress(self._distance(), self.strides, data.time)
+                if wall_budget is not None and time.perf_counter() - wall0 > wall_budget:
+                    raise _TrialEnd("timeout", f"wall-time budget {wall_budget:.0f} s exceeded")
+                if sim_budget is not None and data.time > sim_budget:
+                    raise _TrialEnd("timeout", f"simulated-time budget {sim_budget:.0f} s exceeded")
+            if self._distance() >= self.options.traversal_m:
+                raise _TrialEnd(None)
+        end = plan.base.sample(np.array([plan.duration_s]))
+        return StanceState(end.positions[0], end.rotations[0], contacts, q_des[-1].copy())
+
+    def _event(self, kind, k, plan, contacts, q_des, qd_des, qdd_des, s) -> None:
+        data, idx = self.data, self.index
+        name = self.robot.limb_names[k]
+        if kind == 0:
+            data.ctrl[idx.adhesion[k]] = 0.0
+            self.stance_mask[k] = False
+            self.in_swing[k] = True
+        elif kind == 1:
+            self.swinging_free[k] = True
+        elif kind == 2:
+            data.ctrl[idx.adhesion[k]] = 1.0
+            self.swinging_free[k] = False
+        else:
+            if data.sensordata[idx.touch_adr[k]] <= 0.0:
+                raise _TrialEnd(
+                    "grasp_lost",
+                    f"limb {name} missed its re-grasp of anchor {plan.targets[name].id}",
+                )
+            contacts[name] = self._measured_contact(k, plan.targets[name])
+            self.stance_mask[k] = True
+            self.in_swing[k] = False
+            cols = slice(6 * k, 6 * k + 6)
+            q_des[s:, cols] += self.correction[cols]  # bake the swing feedback in
+            self.correction[cols] = 0.0
+            self._resolve_stance(k, plan, contacts[name], q_des, qd_des, qdd_des, s)
+
+    def _swing_feedback(self, plan: StridePlan, q_des: np.ndarray, s: int) -> None:
+        """Track the planned world-frame gripper path from the measured base pose.
+
+        The base is not actuated: its pose drifts by millimetres from the plan as stance
+        grippers settle. The swing limbs re-solve their IK against the measured base pose
+        (the relative anchor pose a perception module would provide) and the low-passed
+        difference is added to their planned joint targets.
+        """
+        data, idx = self.data, self.index
+        base_R = data.xmat[idx.base_body].reshape(3, 3)
+        base_p = data.xpos[idx.base_body]
+        t = s * self.dt
+        for k in np.flatnonzero(self.in_swing):
+            name = self.robot.limb_names[k]
+            start = plan.schedule.swing_window(name)[0]
+            sample = plan.swings[name].sample(np.array([t - start]))
+            cols = slice(6 * k, 6 * k + 6)
+            q_plan = q_des[s, cols]
+            result = self.planner.iks[name].solve(
+                base_R.T @ (sample.positions[0] - base_p),
+                base_R.T @ sample.rotations[0],
+                q_ref=q_plan + self.correction[cols],
+            )
+            if result.ok:
+                self.correction[cols] += SWING_FEEDBACK_GAIN * (
+                    (result.q - q_plan) - self.correction[cols]
+                )
+
+    def _resolve_stance(self, k, plan, contact, q_des, qd_des, qdd_des, s) -> None:
+        """Re-solve limb k's remaining targets against its measured grasp pose."""
+        n_steps = len(q_des)
+        if s >= n_steps - 1:
+            return
+        t = np.arange(s, n_steps) * self.dt
+        grid = np.unique(np.concatenate([[t[0]], plan.times[plan.times > t[0]], [t[-1]]]))
+        samples = plan.base.sample(grid)
+        ik = self.planner.iks[self.robot.limb_names[k]]
+        cols = slice(6 * k, 6 * k + 6)
+        q_ref = q_des[s, cols]
+        q_grid = np.empty((len(grid), 6))
+        for i in range(len(grid)):
+            R_b, p_b = samples.rotations[i], samples.positions[i]
+            result = ik.solve(
+                R_b.T @ (contact.position - p_b), R_b.T @ contact.rotation, q_ref=q_ref
+            )
+            if not result.ok:
+                return  # keep the planned targets; the monitor watches the grasp
+            q_grid[i] = q_ref = result.q
+        spline = CubicSpline(grid, q_grid, axis=0, bc_type="clamped") if len(grid) > 2 else None
+        if spline is None:
+            return
+        new_q, new_qd, new_qdd = spline(t), spline(t, 1), spline(t, 2)
+        offset = q_des[s, cols] - new_q[0]
+        x = np.clip((t - t[0]) / REGRASP_BLEND_S, 0.0, 1.0)
+        w = 1.0 - (10 * x**3 - 15 * x**4 + 6 * x**5)
+        wd = -(30 * x**2 - 60 * x**3 + 30 * x**4) / REGRASP_BLEND_S
+        wdd = -(60 * x - 180 * x**2 + 120 * x**3) / REGRASP_BLEND_S**2
+        q_des[s:, cols] = new_q + w[:, None] * offset
+        qd_des[s:, cols] = new_qd + wd[:, None] * offset
+        qdd_des[s:, cols] = new_qdd + wdd[:, None] * offset
+
+    def _record_step(self, tau, hip_f, hip_t) -> None:
+        data, idx = self.data, self.index
+        mujoco.mj_subtreeVel(self.model, data)
+        b = idx.base_body
+        com_vel = data.subtree_linvel[b]
+        angmom = data.subtree_angmom[b]
+        swing_wrench = None
+        if self.swinging_free.any():
+            base_R = data.xmat[b].reshape(3, 3)
+            base_p = data.xpos[b]
+            f_sum = np.zeros(3)
+            t_sum = np.zeros(3)
+            for k in np.flatnonzero(self.swinging_free):
+                if data.sensordata[idx.touch_adr[k]] > 0.0:
+                    continue  # touching a rail: not a free swing
+                R_site = data.site_xmat[idx.hip_site[k]].reshape(3, 3)
+                f = R_site @ data.sensordata[hip_f[k] : hip_f[k] + 3]
+                tq = R_site @ data.sensordata[hip_t[k] : hip_t[k] + 3]
+                r = data.site_xpos[idx.hip_site[k]] - base_p
+                f_sum += f
+                t_sum += tq + np.cross(r, f)
+            swing_wrench = np.concatenate([base_R.T @ f_sum, base_R.T @ t_sum])
+        self.metrics.add_step(com_vel, angmom, tau, data.qvel[idx.dof_limb], swing_wrench)
+        if self.options.record_every and self.steps % self.options.record_every == 0:
+            self.series.append(
+                (
+                    data.time,
+                    self._distance(),
+                    float(np.linalg.norm(data.qvel[0:3])),
+                    *self.metrics.last_wb_wrench,
+                    self.wrench_monitor.last_margin,
+                    *self.stance_mask.astype(float),
+                )
+            )
+
+    def _check_wrench(self, contacts) -> None:
+        data, idx = self.data, self.index
+        b = idx.base_body
+        wrench_world = self.metrics.last_wb_wrench
+        if not self.stance_mask.any():
+            raise _TrialEnd("grasp_lost", "no limb is holding")
+        base_R = data.xmat[b].reshape(3, 3)
+        base_p = data.xpos[b]
+        com = data.subtree_com[b]
+        force = wrench_world[:3]
+        torque = wrench_world[3:] + np.cross(com - base_p, force)
+        wrench_base = np.concatenate([base_R.T @ force, base_R.T @ torque])
+        names = [n for n, m in zip(self.robot.limb_names, self.stance_mask) if m]
+        r = self.robot.gripper.sphere_radius_m
+        points = np.array(
+            [
+                base_R.T @ (contacts[n].position - r * contacts[n].anchor.normal - base_p)
+                for n in names
+            ]
+        )
+        normals = np.array([base_R.T @ contacts[n].anchor.normal for n in names])
+        margin = self.wrench_monitor.margin(tuple(names), points, normals, wrench_base)
+        if margin < self.min_margin:
+            self.min_margin = margin
+        if self.wrench_monitor.infeasible(margin):
+            raise _TrialEnd(
+                "wrench_infeasible", f"wrench margin {margin:.1f} N at t={data.time:.3f} s"
+            )
+
+
+def run_trial(
+    robot: RobotSpec,
+    course_seed: int,
+    gait: GaitParams,
+    condition: str = "custom",
+    options: TrialOptions | None = None,
+) -> TrialResult:
+    """Run one 10 m traversal and return its result (failures are results, not errors)."""
+    runner = TrialRunner(robot, course_seed, gait, condition, options)
+    return runner.run()
+
+
+def run_trial_job(job: dict[str, Any]) -> dict[str, Any]:
+    """Run a study job (a plain dict, see :mod:`microgait.study.jobs`) and return its result.
+
+    The job carries the robot spec as data, the gait parameters, the course seed and the
+    budgets; the result is ``TrialResult.to_dict()``.
+    """
+    from microgait.planning.gait import gait_from_dict
+    from microgait.robots.spec import robot_from_dict
+
+    robot = robot_from_dict(job["robot"])
+    gait = gait_from_dict(job["params"])
+    options = TrialOptions(
+        wall_time_budget_s=job.get("wall_time_budget_s"),
+        sim_time_budget_s=job.get("sim_time_budget_s"),
+        max_strides=job.get("max_strides"),
+        traversal_m=float(job.get("traversal_m", TRAVERSAL_M)),
+    )
+    result = run_trial(robot, int(job["course_seed"]), gait, job.get("condition", "custom"), options)
+    out = result.to_dict()
+    out["robot"] = job.get("robot_name", out["robot"])
+    return out

@@ -1,0 +1,463 @@
+"""One stride, planned through the three layers and checked by the plan modification module.
+
+High level: the next anchor of every limb (by the prescribed stride length) and the
+target base pose. Mid level: the base trajectory, the swing trajectories, and the
+interlimb schedule (swing order, overlap, durations). Low level: whole-body IK at the
+planning rate. Before a stride is executed the plan modification module checks the
+key stages (full-body IK at every swing-stage boundary: reachability and
+near-singularity) and self-collision along the whole stride; on failure it tries the
+next swing order (unless the condition fixes the order) and nearby anchors, until a
+feasible plan is found or the candidates are exhausted.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from microgait.control.ik import LimbIK
+from microgait.courses.anchors import Anchor, Course
+from microgait.errors import MicrogaitError
+from microgait.planning.base_trajectory import BaseTrajectory, TrapezoidProfile
+from microgait.planning.collision import SelfCollisionChecker
+from microgait.planning.coordination import (
+    SwingSchedule,
+    all_orders,
+    build_schedule,
+    canonical_order,
+)
+from microgait.planning.gait import GaitParams
+from microgait.planning.order_score import OrderScorer
+from microgait.planning.stride_goal import base_pose_from_contacts, grasp_rotation
+from microgait.planning.swing import SwingPlan, plan_swing, swing_path_length
+from microgait.robots.spec import RobotSpec
+
+
+class PlanningFailure(MicrogaitError):
+    """No feasible stride plan: ``reason`` is ``"planning"`` or ``"self_collision"``."""
+
+    def __init__(self, reason: str, detail: str) -> None:
+        self.reason = reason
+        self.detail = detail
+        super().__init__(f"{reason}: {detail}")
+
+
+@dataclass(frozen=True)
+class LimbContact:
+    """A grasped anchor and the gripper's pose on it (world frame, as measured)."""
+
+    anchor: Anchor
+    position: np.ndarray
+    rotation: np.ndarray
+
+
+@dataclass(frozen=True)
+class StanceState:
+    """Where a stride starts: the planned base pose, the grasps and the joint targets."""
+
+    base_position: np.ndarray
+    base_rotation: np.ndarray
+    contacts: dict[str, LimbContact]
+    q: np.ndarray
+
+
+@dataclass
+class StridePlan:
+    """A feasible stride, ready for execution.
+
+    Attributes:
+        schedule: swing order, overlap, swing windows and stride duration.
+        base: the base trajectory over the stride.
+        swings: per limb, its swing (time 0 = the swing's start).
+        targets: per limb, the anchor it re-grasps.
+        times: (n,) planning-rate sample times [s], from 0 to the stride duration.
+        q: (n, n_limbs * 6) joint targets at ``times`` [rad].
+        score: duration-weighted contact configuration score of the stride.
+        configurations: (t0, t1, score) of each contact configuration.
+        modifications: what the plan modification module changed (empty: nominal).
+    """
+
+    schedule: SwingSchedule
+    base: BaseTrajectory
+    swings: dict[str, SwingPlan]
+    targets: dict[str, Anchor]
+    times: np.ndarray
+    q: np.ndarray
+    score: float
+    configurations: list[tuple[float, float, float]]
+    modifications: list[str] = field(default_factory=list)
+
+    @property
+    def duration_s(self) -> float:
+        return self.schedule.stride_duration_s
+
+
+def select_targets(
+    course: Course, robot: RobotSpec, contacts: dict[str, LimbContact], stride_length_m: float
+) -> dict[str, Anchor]:
+    """Nominal next anchor of every limb: on its side, ahead of its current anchor, the
+    one nearest to the current anchor's x plus the stride length."""
+    targets = {}
+    for limb in robot.limbs:
+        current = contacts[limb.name].anchor
+        ahead = [a for a in course.side(limb.side) if a.pair > current.pair]
+        if not ahead:
+            raise PlanningFailure("planning", f"limb {limb.name}: no anchor ahead (end of course)")
+        goal_x = current.position[0] + stride_length_m
+        targets[limb.name] = min(ahead, key=lambda a: abs(a.position[0] - goal_x))
+    return targets
+
+
+#: Clearance the transit keeps above intermediate handrails (gripper surface to rail) [m].
+RAIL_CLEARANCE_M = 0.04
+#: Transit phase range in which intermediate rails are cleared by the lift [-].
+_TRANSIT_U_MIN = 0.05
+#: Largest transit lift the planner may use to clear handrails [m].
+MAX_TRANSIT_LIFT_M = 0.35
+
+
+def transit_lift(
+    course: Course,
+    start: Anchor,
+    target: Anchor,
+    p_start: np.ndarray,
+    p_target: np.ndarray,
+    clearance_m: float,
+    nominal_lift_m: float,
+    gripper_radius_m: float,
+) -> float:
+    """Transit lift that keeps the gripper above every handrail between two anchors.
+
+    The naive transit (straight line plus the clearance offset along the interpolated
+    contact z-axis) can pass through an intermediate rail that sits higher than the two
+    anchors. For each top-face corner of the rails between (and beside) the two anchors,
+    the lift bump ``h * 4u(1-u)`` is raised until the gripper surface clears the corner by
+    :data:`RAIL_CLEARANCE_M` along the local z-axis; never below the nominal lift.
+    """
+    lift = nominal_lift_m
+    half = course.rail_half_size_m
+    line = p_target - p_start
+    length2 = float(line @ line)
+    if length2 < 1e-12:
+        return lift
+    z0, z1 = start.normal, target.normal
+    grid = np.array(
+        [
+            [sx * half[0], sy * half[1], 0.0]
+            for sx in np.linspace(-1, 1, 5)
+            for sy in (-1.0, 0.0, 1.0)
+        ]
+    )
+    reach = gripper_radius_m + RAIL_CLEARANCE_M
+    lo, hi = sorted((start.pair, target.pair))
+    for anchor in course.anchors:
+        if anchor.id in (start.id, target.id) or not lo <= anchor.pair <= hi:
+            continue
+        points = anchor.position + grid @ anchor.rotation.T
+        u = (points - p_start) @ line / length2
+        for point, ui in zip(points, u):
+            if not _TRANSIT_U_MIN < ui < 1.0 - _TRANSIT_U_MIN:
+                continue  # beyond the transit ends: the normal retreat/approach handle those
+            z = (1 - ui) * z0 + ui * z1
+            z /= np.linalg.norm(z)
+            path = p_start + ui * line + clearance_m * z
+            offset = point - path
+            lateral = offset - (offset @ z) * z
+            if np.linalg.norm(lateral) > reach:
+                continue
+            height = -(offset @ z)  # gripper centre above the rail point, before the lift
+            need = reach - height
+            if need > 0:
+                lift = max(lift, need / (4 * ui * (1 - ui)))
+    return float(min(lift, MAX_TRANSIT_LIFT_M))
+
+
+def _valid_assignment(robot: RobotSpec, targets: dict[str, Anchor]) -> bool:
+    """Limbs on one side keep their front-to-back order and never share an anchor."""
+    for side in ("left", "right"):
+        limbs = sorted(
+            (l for l in robot.limbs if l.side == side), key=lambda l: l.mount_position_m[0]
+        )
+        pairs = [targets[l.name].pair for l in limbs]
+        if any(b <= a for a, b in zip(pairs, pairs[1:])):
+            return False
+    return True
+
+
+class StridePlanner:
+    """Plans strides for one robot on one course with one set of gait parameters."""
+
+    def __init__(self, robot: RobotSpec, course: Course, gait: GaitParams) -> None:
+        self.robot = robot
+        self.course = course
+        self.gait = gait
+        self.limb_names = robot.limb_names
+        self.iks = {l.name: LimbIK(l, gait.singularity_threshold) for l in robot.limbs}
+        self.hips = {l.name: np.array(l.mount_position_m) for l in robot.limbs}
+        self.collision = SelfCollisionChecker(robot, gait.self_collision_margin_m)
+        self.scorer = OrderScorer(robot, gait)
+        self.fixed_order = (
+            canonical_order(robot, gait.swing_order) if gait.swing_order != "opt" else None
+        )
+        self.orders = all_orders(self.limb_names)
+        self.gripper_offset = robot.gripper.sphere_radius_m
+
+    # -- targets -----------------------------------------------------------------------
+    def _candidate_target_sets(
+        self, contacts: dict[str, LimbContact], nominal: dict[str, Anchor], failing: list[str]
+    ) -> list[tuple[dict[str, Anchor], str]]:
+        """Nearby anchors for the failing limbs (nearest first), one limb at a time."""
+        out = []
+        for limb_name in failing:
+            side = self.robot.limb(limb_name).side
+            current = contacts[limb_name].anchor.pair
+            base_pair = nominal[limb_name].pair
+            for delta in sorted(
+                (
+                    d
+                    for d in range(
+                        -self.gait.anchor_search_pairs, self.gait.anchor_search_pairs + 1
+                    )
+                    if d
+                ),
+                key=lambda d: (abs(d), -d),
+            ):
+                pair = base_pair + delta
+                if pair <= current or pair >= self.course.n_pairs:
+                    continue
+                targets = dict(nominal)
+                targets[limb_name] = self.course.anchor(pair, side)
+                if _valid_assignment(self.robot, targets):
+                    out.append((targets, f"{limb_name}: anchor pair {base_pair} -> {pair}"))
+        return out
+
+    # -- plan --------------------------------------------------------------------------
+    def plan(self, stance: StanceState) -> StridePlan:
+        """Plan the next stride from ``stance``.
+
+        Raises:
+            PlanningFailure: no feasible plan among the candidate modifications.
+        """
+        nominal = select_targets(
+            self.course, self.robot, stance.contacts, self.gait.stride_length_m
+        )
+        failures: Counter[str] = Counter()
+        failing_limbs: Counter[str] = Counter()
+        queue: list[tuple[dict[str, Anchor], list[str]]] = []
+        if _valid_assignment(self.robot, nominal):
+            queue.append((nominal, []))
+        tried_alternatives = False
+        details: list[str] = []
+        while True:
+            while queue:
+                targets, mods = queue.pop(0)
+                result = self._plan_targets(stance, targets, mods, failures, failing_limbs, details)
+                if result is not None:
+                    return result
+            if tried_alternatives:
+                break
+            tried_alternatives = True
+            order = [l for l, _ in failing_limbs.most_common()] or list(self.limb_names)
+            queue = [
+                (t, [m]) for t, m in self._candidate_target_sets(stance.contacts, nominal, order)
+            ]
+        reason = (
+            "self_collision" if failures and set(failures) == {"self_collision"} else "planning"
+        )
+        detail = "; ".join(details[:3]) if details else "no candidate"
+        raise PlanningFailure(reason, f"no feasible stride ({dict(failures)}): {detail}")
+
+    def _plan_targets(self, stance, targets, mods, failures, failing_limbs, details):
+        gait = self.gait
+        points = np.array([targets[n].position for n in self.limb_names])
+        sides = [l.side for l in self.robot.limbs]
+        goal_p, goal_R = base_pose_from_contacts(points, sides, gait.base_height_m)
+        distance = float(np.linalg.norm(goal_p - stance.base_position))
+        base_duration = TrapezoidProfile.duration_for(
+            distance, gait.max_base_speed_m_s, gait.base_blend_fraction
+        )
+        target_poses = {}
+        lengths = {}
+        lifts = {}
+        for name in self.limb_names:
+            anchor = targets[name]
+            hip_goal = goal_p + goal_R @ self.hips[name]
+            R_t = grasp_rotation(anchor, hip_goal)
+            p_t = anchor.position + anchor.normal * self.gripper_offset
+            target_poses[name] = (p_t, R_t)
+            c = stance.contacts[name]
+            lifts[name] = transit_lift(
+                self.course,
+                c.anchor,
+                anchor,
+                c.position,
+                p_t,
+                gait.swing_clearance_m,
+                gait.transit_lift_m,
+                self.gripper_offset,
+            )
+            lengths[name] = swing_path_length(
+                c.position,
+                c.rotation,
+                p_t,
+                R_t,
+                gait.swing_clearance_m,
+                lifts[name],
+                gait.approach_preload_m,
+            )
+        base_for = lambda duration: BaseTrajectory(  # noqa: E731
+            stance.base_position,
+            stance.base_rotation,
+            goal_p,
+            goal_R,
+            duration,
+            gait.base_blend_fraction,
+        )
+        if self.fixed_order is not None:
+            orders = [self.fixed_order]
+        else:
+            orders = self.scorer.rank(
+                self.orders, stance, targets, target_poses, lengths, lifts, base_for, base_duration
+            )
+        for order in orders:
+            schedule = build_schedule(order, lengths, gait, base_duration)
+            base = base_for(schedule.stride_duration_s)
+            swings = {}
+            for name in self.limb_names:
+                c = stance.contacts[name]
+                p_t, R_t = target_poses[name]
+                start, end = schedule.swing_window(name)
+                swings[name] = plan_swing(
+                    c.position,
+                    c.rotation,
+                    p_t,
+                    R_t,
+                    clearance_m=gait.swing_clearance_m,
+                    lift_m=lifts[name],
+                    preload_m=gait.approach_preload_m,
+                    release_time_s=gait.release_time_s,
+                    grasp_time_s=gait.grasp_time_s,
+                    swing_duration_s=end - start,
+                )
+            problem = self._key_stage_problem(stance, schedule, base, swings, target_poses)
+            if problem is not None:
+                kind, limb, text = problem
+                failures[kind] += 1
+                failing_limbs[limb] += 1
+                details.append(f"order {'-'.join(order)}: {text}")
+                continue
+            times, q, problem = self._whole_body_ik(stance, schedule, base, swings, target_poses)
+            if problem is not None:
+                kind, limb, text = problem
+                failures[kind] += 1
+                failing_limbs[limb] += 1
+                details.append(f"order {'-'.join(order)}: {text}")
+                continue
+            report = self.collision.check(q.reshape(len(times), len(self.limb_names), 6))
+            if not report.ok:
+                failures["self_collision"] += 1
+                details.append(
+                    f"order {'-'.join(order)}: self-collision {report.worst_pair} "
+                    f"({report.min_clearance_m * 1000:.0f} mm)"
+                )
+                continue
+            score, configs = self.scorer.stride_score(schedule, stance, targets, base, swings)
+            return StridePlan(
+                schedule,
+                base,
+                swings,
+                targets,
+                times,
+                q,
+                score,
+                configs,
+                modifications=list(mods)
+                + ([f"swing order -> {'-'.join(order)}"] if order != orders[0] else []),
+            )
+        return None
+
+    # -- low level ---------------------------------------------------------------------
+    def _limb_pose_world(self, name, t, stance, schedule, swings, target_poses):
+        """Planned end-effector pose of limb ``name`` at stride time ``t`` (world)."""
+        start, end = schedule.swing_window(name)
+        if t < start:
+            c = stance.contacts[name]
+            return c.position, c.rotation
+        if t >= end:
+            p, R = target_poses[name]
+            return p - R[:, 2] * self.gait.approach_preload_m, R
+        samples = swings[name].sample(np.array([t - start]))
+        return samples.positions[0], samples.rotations[0]
+
+    def _solve_all(self, t, base_p, base_R, stance, schedule, swings, target_poses, q_ref):
+        q = np.empty(6 * len(self.limb_names))
+        worst = None
+        for k, name in enumerate(self.limb_names):
+            p, R = self._limb_pose_world(name, t, stance, schedule, swings, target_poses)
+            result = self.iks[name].solve(
+                base_R.T @ (p - base_p), base_R.T @ R, q_ref=q_ref[6 * k : 6 * k + 6]
+            )
+            if not result.ok:
+                return None, (name, result.reason)
+            q[6 * k : 6 * k + 6] = result.q
+            if result.near_singular:
+                worst = (name, "near_singular")
+        return q, worst
+
+    def _key_stage_problem(self, stance, schedule, base, swings, target_poses):
+        """Full-body IK at every swing-stage boundary; (kind, limb, text) on failure."""
+        times = sorted(
+            {
+                float(schedule.swing_window(n)[0] + s)
+                for n in self.limb_names
+                for s in swings[n].stage_times
+            }
+        )
+        samples = base.sample(np.array(times))
+        q_ref = stance.q
+        for i, t in enumerate(times):
+            q, problem = self._solve_all(
+                t,
+                samples.positions[i],
+                samples.rotations[i],
+                stance,
+                schedule,
+                swings,
+                target_poses,
+                q_ref,
+            )
+            if q is None:
+                return "planning", problem[0], f"limb {problem[0]} {problem[1]} at t={t:.2f} s"
+            if problem is not None:
+                return "planning", problem[0], f"limb {problem[0]} near-singular at t={t:.2f} s"
+            q_ref = q
+        return None
+
+    def _whole_body_ik(self, stance, schedule, base, swings, target_poses):
+        duration = schedule.stride_duration_s
+        n = max(2, int(np.ceil(duration * self.gait.planning_rate_hz)) + 1)
+        times = np.linspace(0.0, duration, n)
+        samples = base.sample(times)
+        q = np.empty((n, 6 * len(self.limb_names)))
+        q_ref = stance.q
+        for i, t in enumerate(times):
+            qi, problem = self._solve_all(
+                float(t),
+                samples.positions[i],
+                samples.rotations[i],
+                stance,
+                schedule,
+                swings,
+                target_poses,
+                q_ref,
+            )
+            if qi is None:
+                return (
+                    times,
+                    q,
+                    ("planning", problem[0], f"limb {problem[0]} {problem[1]} at t={t:.2f} s"),
+                )
+            q[i] = q_ref = qi
+        return times, q, None

@@ -1,0 +1,163 @@
+"""Executors: where the trials of a study run. The runner only sees this small interface.
+
+An executor takes the job dicts and a trial function and yields ``(job, result)`` pairs as
+trials finish, in any order. It never raises for a failing trial: a trial that raises, or
+whose worker process dies, yields an :func:`~microgait.study.results.error_result`. Writing
+results is the driver's business (the runner records each pair as it arrives).
+
+* :class:`LocalExecutor`: a process pool on this machine (the default).
+* :class:`SerialExecutor`: in the driver process, one by one (debugging, profiling).
+
+A cluster executor (Dask) implements the same ``submit_all``.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from collections import deque
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from typing import Any, Protocol, runtime_checkable
+
+from microgait.study.results import error_result, exception_result, normalize_result
+
+Job = dict[str, Any]
+Result = dict[str, Any]
+#: A trial function: job dict -> result dict. Must be picklable (a module-level function).
+TrialFn = Callable[[Job], Result]
+
+#: Start method of worker processes: "spawn" starts clean interpreters (no inherited
+#: threads, locks or MuJoCo state) and behaves the same on Linux, macOS and Windows.
+DEFAULT_START_METHOD = "spawn"
+
+
+@runtime_checkable
+class Executor(Protocol):
+    """Runs trial jobs and yields ``(job, result)`` as each finishes."""
+
+    def submit_all(self, jobs: Sequence[Job], trial_fn: TrialFn) -> Iterator[tuple[Job, Result]]:
+        """Run every job once; yield each job (the same object) with its plain result."""
+        ...
+
+
+def guarded_call(trial_fn: TrialFn, job: Job) -> Result:
+    """Run one trial; an exception or a malformed result becomes a recorded failure.
+
+    This is what every executor runs on its worker.
+    """
+    try:
+        raw = trial_fn(job)
+    except Exception as error:  # noqa: BLE001 -- any trial error is a result, never a crash
+        return exception_result(job, error)
+    return normalize_result(job, raw)
+
+
+class SerialExecutor:
+    """Runs the jobs one by one in the calling process (a crash of a trial ends the study)."""
+
+    def submit_all(self, jobs: Sequence[Job], trial_fn: TrialFn) -> Iterator[tuple[Job, Result]]:
+        for job in jobs:
+            yield job, guarded_call(trial_fn, job)
+
+
+class LocalExecutor:
+    """A pool of worker processes on this machine.
+
+    At most ``workers`` jobs are in flight at a time, so when a worker process dies (a
+    segfault, the out-of-memory killer) the suspects are exactly the jobs in flight: each is
+    re-run alone in a one-process pool, the one that dies again is recorded as an ``error``
+    failure, and the others complete normally. Then the pool restarts for the rest.
+
+    Args:
+        workers: worker processes (default ``os.cpu_count()``; never more than the jobs).
+        start_method: multiprocessing start method (``spawn`` or ``forkserver``).
+    """
+
+    def __init__(self, workers: int | None = None, start_method: str = DEFAULT_START_METHOD):
+        if workers is not None and (isinstance(workers, bool) or workers < 1):
+            raise ValueError(f"workers must be a positive integer, got {workers!r}")
+        self.workers = workers or os.cpu_count() or 1
+        self._context = multiprocessing.get_context(start_method)
+
+    def submit_all(self, jobs: Sequence[Job], trial_fn: TrialFn) -> Iterator[tuple[Job, Result]]:
+        queue: deque[Job] = deque(jobs)
+        while queue:
+            suspects = yield from self._run_pool(queue, trial_fn, min(self.workers, len(queue)))
+            if suspects:
+                yield from self._isolate(suspects, trial_fn)
+
+    def _pool(self, workers: int) -> ProcessPoolExecutor:
+        return ProcessPoolExecutor(max_workers=workers, mp_context=self._context)
+
+    def _run_pool(
+        self, queue: deque[Job], trial_fn: TrialFn, workers: int
+    ) -> Iterator[tuple[Job, Result]]:
+        """Run jobs from ``queue`` until it is empty or the pool breaks; return the suspects."""
+        pool = self._pool(workers)
+        in_flight: dict[Future[Result], Job] = {}
+        clean = False
+        try:
+            while queue or in_flight:
+                while queue and len(in_flight) < workers:
+                    job = queue.popleft()
+                    try:
+                        in_flight[pool.submit(guarded_call, trial_fn, job)] = job
+                    except BrokenProcessPool:
+                        queue.appendleft(job)  # never started: not a suspect
+                        return (yield from self._drain_broken(in_flight))
+                done, _ = wait(in_flight, return_when=FIRST_COMPLETED)
+                if any(_broke(future) for future in done):
+                    return (yield from self._drain_broken(in_flight))
+                for future in done:
+                    job = in_flight.pop(future)
+                    yield job, _result(future, job)
+            clean = True
+            return []
+        finally:
+            pool.shutdown(wait=clean, cancel_futures=True)
+
+    @staticmethod
+    def _drain_broken(in_flight: dict[Future[Result], Job]) -> Iterator[tuple[Job, Result]]:
+        """After the pool broke: yield what finished, return the rest (the suspects)."""
+        wait(in_flight)  # a broken pool fails every pending future at once
+        suspects = []
+        for future, job in in_flight.items():
+            if _broke(future):
+                suspects.append(job)
+            else:
+                yield job, _result(future, job)
+        in_flight.clear()
+        return suspects
+
+    def _isolate(self, suspects: list[Job], trial_fn: TrialFn) -> Iterator[tuple[Job, Result]]:
+        """Re-run each suspect in its own one-process pool, all at once."""
+        pools = [self._pool(1) for _ in suspects]
+        futures = {
+            pool.submit(guarded_call, trial_fn, job): job for pool, job in zip(pools, suspects)
+        }
+        pending = set(futures)
+        try:
+            while pending:
+                done, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for future in done:
+                    job = futures[future]
+                    if _broke(future):
+                        yield job, error_result(job, "worker process died while running this trial")
+                    else:
+                        yield job, _result(future, job)
+        finally:
+            for pool in pools:
+                pool.shutdown(wait=not pending, cancel_futures=True)
+
+
+def _broke(future: Future[Result]) -> bool:
+    return isinstance(future.exception(), BrokenProcessPool)
+
+
+def _result(future: Future[Result], job: Job) -> Result:
+    """The result of a finished future; an executor-side error (e.g. an unpicklable
+    result) becomes a recorded failure."""
+    error = future.exception()
+    return future.result() if error is None else exception_result(job, error)

@@ -1,0 +1,156 @@
+"""SQLite ledger of finished trials: ``DIR/trials.sqlite``, one row per trial key.
+
+Only the driver process writes. Each finished trial is one transaction (``INSERT OR
+IGNORE`` on the primary key), in WAL mode with full synchronisation: a killed run leaves
+every committed trial and no partial row, and recording a key twice keeps the first row.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import json
+import sqlite3
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, Self
+
+from microgait.errors import ConfigError
+from microgait.study.results import METRIC_NAMES, SCALAR_FIELDS
+
+#: File name of the ledger inside a study directory.
+LEDGER_FILE = "trials.sqlite"
+#: Schema version (``PRAGMA user_version``).
+SCHEMA_VERSION = 1
+#: How long a statement waits for a lock held by a reader [s].
+_BUSY_TIMEOUT_S = 30.0
+
+#: Columns of the trials table, in order, with their SQL types.
+COLUMNS: dict[str, str] = {
+    "key": "TEXT PRIMARY KEY",
+    "robot": "TEXT NOT NULL",
+    "condition": "TEXT NOT NULL",
+    "course_seed": "INTEGER NOT NULL",
+    "study_seed": "INTEGER NOT NULL",
+    "success": "INTEGER NOT NULL",
+    "failure_reason": "TEXT",
+    "failure_detail": "TEXT",
+    **SCALAR_FIELDS,
+    **{name: "REAL" for name in METRIC_NAMES},
+    "result_json": "TEXT NOT NULL",
+    "created_at": "TEXT NOT NULL",
+}
+#: The flat columns (everything but the full result JSON).
+FLAT_COLUMNS: tuple[str, ...] = tuple(c for c in COLUMNS if c != "result_json")
+
+_CREATE = (
+    "CREATE TABLE IF NOT EXISTS trials ("
+    + ", ".join(f"{name} {kind}" for name, kind in COLUMNS.items())
+    + ")"
+)
+_INSERT = (
+    f"INSERT OR IGNORE INTO trials ({', '.join(COLUMNS)}) "
+    f"VALUES ({', '.join('?' for _ in COLUMNS)})"
+)
+
+
+def ledger_path(out_dir: str | Path) -> Path:
+    return Path(out_dir) / LEDGER_FILE
+
+
+class Ledger:
+    """The trials table of one study directory.
+
+    Args:
+        path: the SQLite file (created with its table unless ``readonly``).
+        readonly: open an existing ledger for reading only (the report).
+
+    Raises:
+        ConfigError: the file cannot be opened, or is not a microgait ledger.
+    """
+
+    def __init__(self, path: str | Path, *, readonly: bool = False) -> None:
+        self.path = Path(path)
+        try:
+            if readonly:
+                uri = f"{self.path.resolve().as_uri()}?mode=ro"
+                self._conn = sqlite3.connect(uri, uri=True, timeout=_BUSY_TIMEOUT_S)
+            else:
+                self._conn = sqlite3.connect(self.path, timeout=_BUSY_TIMEOUT_S)
+                self._conn.execute("PRAGMA journal_mode=WAL")
+                self._conn.execute("PRAGMA synchronous=FULL")
+                with self._conn:
+                    self._conn.execute(_CREATE)
+                    if self._user_version() == 0:
+                        self._conn.execute(f"PRAGMA user_version={SCHEMA_VERSION}")
+            version = self._user_version()
+        except sqlite3.Error as error:
+            raise ConfigError(str(self.path), f"cannot open the trial ledger: {error}") from None
+        if version != SCHEMA_VERSION:
+            self._conn.close()
+            raise ConfigError(
+                str(self.path), f"ledger schema version {version}, expected {SCHEMA_VERSION}"
+            )
+        self._conn.row_factory = sqlite3.Row
+
+    def _user_version(self) -> int:
+        return int(self._conn.execute("PRAGMA user_version").fetchone()[0])
+
+    def record(self, key: str, job: Mapping[str, Any], result: Mapping[str, Any]) -> bool:
+        """Write one finished trial in its own transaction.
+
+        ``result`` must be plain (``results.normalize_result``). Returns False (and writes
+        nothing) when the key is already in the ledger.
+        """
+        metrics = result.get("metrics") or {}
+        row: dict[str, Any] = {
+            "key": key,
+            "robot": job["robot_name"],
+            "condition": job["condition"],
+            "course_seed": int(job["course_seed"]),
+            "study_seed": int(job["study_seed"]),
+            "success": int(bool(result["success"])),
+            "failure_reason": result.get("failure_reason"),
+            "failure_detail": result.get("failure_detail"),
+            **{name: result.get(name) for name in SCALAR_FIELDS},
+            **{name: metrics.get(name) for name in METRIC_NAMES},
+            "result_json": json.dumps(result, sort_keys=True, allow_nan=False),
+            "created_at": dt.datetime.now(dt.UTC).isoformat(timespec="microseconds"),
+        }
+        with self._conn:
+            cursor = self._conn.execute(_INSERT, [row[name] for name in COLUMNS])
+        return cursor.rowcount == 1
+
+    def finished_keys(self) -> set[str]:
+        return {r[0] for r in self._conn.execute("SELECT key FROM trials")}
+
+    def __len__(self) -> int:
+        return int(self._conn.execute("SELECT COUNT(*) FROM trials").fetchone()[0])
+
+    def rows(self) -> list[dict[str, Any]]:
+        """The flat trial table (every column but ``result_json``), in insertion order.
+
+        ``success`` is a bool; NaN metrics read back as None.
+        """
+        query = f"SELECT {', '.join(FLAT_COLUMNS)} FROM trials ORDER BY rowid"
+        out = []
+        for r in self._conn.execute(query):
+            row = dict(r)
+            row["success"] = bool(row["success"])
+            out.append(row)
+        return out
+
+    def results(self) -> list[dict[str, Any]]:
+        """The full result dict of every trial, in insertion order (each with its ``key``)."""
+        query = "SELECT key, result_json FROM trials ORDER BY rowid"
+        return [
+            {**json.loads(r["result_json"]), "key": r["key"]} for r in self._conn.execute(query)
+        ]
+
+    def close(self) -> None:
+        self._conn.close()
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

@@ -1,0 +1,152 @@
+"""The trial result record: field names, failure reasons, and normalisation to plain values.
+
+A trial function returns a dict (see ``docs/study.md``). Before it is stored it is made
+plain: numpy scalars become Python numbers, tuples become lists and non-finite floats
+(NaN, inf) become ``None``, so the ledger holds standard JSON and never a pickle.
+"""
+
+from __future__ import annotations
+
+import math
+import traceback
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+#: Per-trial metrics ("Evaluation Metrics"), in the column order of every table.
+METRIC_NAMES: tuple[str, ...] = (
+    "contact_score",
+    "wb_force_rms",
+    "wb_force_peak",
+    "wb_torque_rms",
+    "wb_torque_peak",
+    "swing_force_rms",
+    "swing_force_peak",
+    "swing_torque_rms",
+    "swing_torque_peak",
+    "mechanical_work",
+    "joint_torque_rms",
+    "joint_velocity_rms",
+    "traversal_time",
+)
+
+#: Scalar fields of a result and their SQL column types.
+SCALAR_FIELDS: dict[str, str] = {
+    "distance_m": "REAL",
+    "traversal_time_s": "REAL",
+    "strides": "INTEGER",
+    "sim_steps": "INTEGER",
+    "wall_time_s": "REAL",
+}
+
+#: Why a trial failed (None when it succeeded). "error": the trial function raised or
+#: its worker process died.
+FAILURE_REASONS: tuple[str, ...] = (
+    "planning",
+    "grasp_lost",
+    "wrench_infeasible",
+    "self_collision",
+    "diverged",
+    "timeout",
+    "error",
+)
+
+#: Longest error message kept in a result (the traceback is kept separately).
+_MAX_MESSAGE_CHARS = 2000
+
+
+def to_plain(value: Any) -> Any:
+    """A JSON-safe copy of ``value`` (non-finite floats -> None).
+
+    Raises:
+        TypeError: a value that has no plain form (an object, bytes, ...).
+    """
+    if value is None or isinstance(value, (bool, str)):
+        return value
+    if isinstance(value, np.bool_):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        number = float(value)
+        return number if math.isfinite(number) else None
+    if isinstance(value, Mapping):
+        return {str(k): to_plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [to_plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return to_plain(value.tolist())
+    raise TypeError(f"{type(value).__name__} is not a plain value")
+
+
+def error_result(job: Mapping[str, Any], message: str, tb: str | None = None) -> dict[str, Any]:
+    """The result recorded for a trial that raised or whose worker died."""
+    result: dict[str, Any] = {
+        "robot": job["robot_name"],
+        "condition": job["condition"],
+        "course_seed": int(job["course_seed"]),
+        "success": False,
+        "failure_reason": "error",
+        "failure_detail": message[:_MAX_MESSAGE_CHARS],
+        **{name: None for name in SCALAR_FIELDS},
+        "params": to_plain(job.get("params")),
+        "metrics": {name: None for name in METRIC_NAMES},
+    }
+    if tb:
+        result["traceback"] = tb
+    return result
+
+
+def exception_result(job: Mapping[str, Any], error: BaseException) -> dict[str, Any]:
+    """:func:`error_result` of an exception: ``"Type: message"`` and its traceback."""
+    message = f"{type(error).__name__}: {error}".replace("\n", " ")
+    tb = "".join(traceback.format_exception(error))
+    return error_result(job, message, tb)
+
+
+def normalize_result(job: Mapping[str, Any], raw: Any) -> dict[str, Any]:
+    """Check a trial's result against its job and make it plain.
+
+    A result that is not a dict, names another trial, or holds non-plain values becomes an
+    :func:`error_result` saying why: a bad result is recorded, never raised.
+    """
+    if not isinstance(raw, Mapping):
+        return error_result(job, f"trial returned {type(raw).__name__}, not a dict")
+    try:
+        result = to_plain(raw)
+    except TypeError as error:
+        return error_result(job, f"trial result is not plain data: {error}")
+    expected = {
+        "robot": job["robot_name"],
+        "condition": job["condition"],
+        "course_seed": int(job["course_seed"]),
+    }
+    for name, value in expected.items():
+        if result.get(name, value) != value:
+            return error_result(
+                job, f"trial returned {name}={result.get(name)!r} for a job with {name}={value!r}"
+            )
+        result[name] = value
+    success = result.get("success")
+    if not isinstance(success, bool):
+        return error_result(job, f"trial result 'success' must be a bool, got {success!r}")
+    reason = result.get("failure_reason")
+    if success and reason is not None:
+        return error_result(job, f"successful trial has failure_reason {reason!r}")
+    if not success and not (isinstance(reason, str) and reason):
+        return error_result(job, "failed trial has no failure_reason")
+    metrics = result.get("metrics") or {}
+    if not isinstance(metrics, dict):
+        return error_result(job, "trial result 'metrics' must be a dict")
+    result["metrics"] = {**{name: None for name in METRIC_NAMES}, **metrics}
+    for name in SCALAR_FIELDS:
+        result.setdefault(name, None)
+    numbers = {
+        **{f"metrics.{k}": v for k, v in result["metrics"].items()},
+        **{k: result[k] for k in SCALAR_FIELDS},
+    }
+    for name, value in numbers.items():
+        if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))):
+            return error_result(job, f"trial result {name} must be a number, got {value!r}")
+    return result

@@ -1,0 +1,229 @@
+"""Campaign runner: expand a study, skip finished trials, run the rest, record, report.
+
+The driver process owns the ledger: executors hand results back and the driver writes
+each one at once, in its own transaction. Killing the driver loses at most the trials in
+flight; running the same study again in the same directory runs only what is missing.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import os
+import sys
+import tempfile
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Self
+
+from microgait.errors import ConfigError, MicrogaitError
+from microgait.study.config import StudyDefinition
+from microgait.study.executors import Executor, LocalExecutor, TrialFn
+from microgait.study.jobs import current_versions, expand_jobs, job_label, trial_key
+from microgait.study.ledger import Ledger, ledger_path
+from microgait.study.results import normalize_result
+
+#: The trial simulation run by default ("module:function", imported when first needed).
+DEFAULT_TRIAL_FN = "microgait.execution.trial:run_trial_job"
+#: Files the runner writes next to the ledger.
+STUDY_FILE = "study.toml"
+MANIFEST_FILE = "manifest.json"
+
+
+@dataclass(frozen=True)
+class StudySummary:
+    """What a call of :func:`run_study` did, and where the study stands."""
+
+    out_dir: Path
+    total: int
+    """Trials in the study."""
+    skipped: int
+    """Trials already in the ledger before this call (not run again)."""
+    ran: int
+    """Trials run by this call."""
+    succeeded: int
+    """Successful trials of the study (all of them, run now or before)."""
+    failed: int
+    failure_reasons: dict[str, int] = field(default_factory=dict)
+    """Failed trials of the study per reason."""
+    wall_time_s: float = 0.0
+    report_files: tuple[Path, ...] = ()
+
+
+def run_study(
+    study: StudyDefinition,
+    out_dir: str | Path,
+    workers: int | None = None,
+    trial_fn: TrialFn | str | None = None,
+    progress: bool = True,
+    executor: Executor | None = None,
+    report: bool = True,
+) -> StudySummary:
+    """Run every trial of ``study`` that ``out_dir``'s ledger does not hold yet.
+
+    Args:
+        study: the study definition.
+        out_dir: study directory (created): ``trials.sqlite``, ``study.toml``,
+            ``manifest.json`` and the report files.
+        workers: worker processes of the default executor (default: ``study.workers``,
+            then ``os.cpu_count()``); ignored when ``executor`` is given.
+        trial_fn: job dict -> result dict, a picklable module-level function, or its name
+            ``"module:function"``; default ``microgait.execution.trial.run_trial_job``.
+        progress: show a progress bar (only when stderr is a terminal).
+        executor: where trials run (default :class:`LocalExecutor`).
+        report: write the report (``report.write_report``) at the end.
+
+    Raises:
+        ConfigError: ``--out`` not creatable or not writable, or a robot that does not load.
+        MicrogaitError: the trial function cannot be imported.
+    """
+    started = time.perf_counter()
+    out = check_out_dir(out_dir)
+    jobs = expand_jobs(study)
+    versions = current_versions()
+    keyed = [(trial_key(job, versions), job) for job in jobs]
+    fn = resolve_trial_fn(trial_fn)
+    with Ledger(ledger_path(out)) as ledger:
+        _write_definition(out, study, versions, keyed)
+        finished = ledger.finished_keys()
+        todo = [(key, job) for key, job in keyed if key not in finished]
+        key_of = {job_label(job): key for key, job in todo}
+        if executor is None:
+            executor = LocalExecutor(workers or study.workers)
+        with _Progress(len(todo), enabled=progress) as bar:
+            for job, raw in executor.submit_all([job for _, job in todo], fn):
+                result = normalize_result(job, raw)
+                ledger.record(key_of[job_label(job)], job, result)
+                bar.advance(result["success"])
+        study_keys = {key for key, _ in keyed}
+        rows = [row for row in ledger.rows() if row["key"] in study_keys]
+    reasons = Counter(row["failure_reason"] for row in rows if not row["success"])
+    files: tuple[Path, ...] = ()
+    if report:
+        from microgait.study.report import write_report
+
+        files = tuple(write_report(out))
+    return StudySummary(
+        out_dir=out,
+        total=len(keyed),
+        skipped=len(keyed) - len(todo),
+        ran=len(todo),
+        succeeded=sum(row["success"] for row in rows),
+        failed=sum(not row["success"] for row in rows),
+        failure_reasons=dict(sorted(reasons.items())),
+        wall_time_s=time.perf_counter() - started,
+        report_files=files,
+    )
+
+
+def check_out_dir(out_dir: str | Path) -> Path:
+    """Create ``out_dir`` if needed and check that files can be written in it.
+
+    Raises:
+        ConfigError: naming ``--out``.
+    """
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise ConfigError("--out", f"{out} exists and is not a directory")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise ConfigError("--out", f"cannot create {out}: {error.strerror or error}") from None
+    try:
+        with tempfile.NamedTemporaryFile(dir=out, prefix=".write-check-"):
+            pass
+    except OSError as error:
+        raise ConfigError("--out", f"cannot write in {out}: {error.strerror or error}") from None
+    return out
+
+
+def resolve_trial_fn(trial_fn: TrialFn | str | None) -> TrialFn:
+    """The trial function itself (importing ``"module:function"`` names).
+
+    Raises:
+        MicrogaitError: the module or function does not exist.
+    """
+    if callable(trial_fn):
+        return trial_fn
+    name = trial_fn or DEFAULT_TRIAL_FN
+    module_name, _, attr = name.partition(":")
+    try:
+        fn = getattr(importlib.import_module(module_name), attr)
+    except (ImportError, AttributeError) as error:
+        raise MicrogaitError(f"trial function {name} is not available: {error}") from None
+    if not callable(fn):
+        raise MicrogaitError(f"trial function {name} is not callable")
+    return fn
+
+
+def _write_definition(
+    out: Path, study: StudyDefinition, versions: dict[str, str], keyed: list[tuple[str, dict]]
+) -> None:
+    """``study.toml`` (reload it to rerun) and ``manifest.json`` (versions, trial keys)."""
+    manifest: dict[str, Any] = {
+        "study": study.to_dict(),
+        "versions": versions,
+        "python": sys.version.split()[0],
+        "robots": sorted({job["robot_name"] for _, job in keyed}),
+        "conditions": {c.name: c.params.to_dict() for c in study.conditions},
+        "n_trials": len(keyed),
+        "trials": [[key, *job_label(job)] for key, job in keyed],
+    }
+    _atomic_write(out / STUDY_FILE, study.to_toml())
+    _atomic_write(out / MANIFEST_FILE, json.dumps(manifest, indent=1) + "\n")
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, path)
+
+
+class _Progress:
+    """A rich progress bar with ETA and running success counts (silent off a terminal)."""
+
+    def __init__(self, total: int, enabled: bool) -> None:
+        self.enabled = enabled and total > 0 and sys.stderr.isatty()
+        self.ok = self.failed = 0
+        self._progress: Any = None
+        self._total = total
+
+    def __enter__(self) -> Self:
+        if self.enabled:
+            from rich.console import Console
+            from rich.progress import (
+                BarColumn,
+                MofNCompleteColumn,
+                Progress,
+                TextColumn,
+                TimeElapsedColumn,
+                TimeRemainingColumn,
+            )
+
+            self._progress = Progress(
+                TextColumn("trials"),
+                BarColumn(),
+                MofNCompleteColumn(),
+                TextColumn("[green]{task.fields[ok]} ok[/] [red]{task.fields[failed]} failed[/]"),
+                TimeElapsedColumn(),
+                TextColumn("ETA"),
+                TimeRemainingColumn(),
+                console=Console(stderr=True),
+            )
+            self._progress.__enter__()
+            self._task = self._progress.add_task("trials", total=self._total, ok=0, failed=0)
+        return self
+
+    def advance(self, success: bool) -> None:
+        if success:
+            self.ok += 1
+        else:
+            self.failed += 1
+        if self._progress is not None:
+            self._progress.update(self._task, advance=1, ok=self.ok, failed=self.failed)
+
+    def __exit__(self, *exc: object) -> None:
+        if self._progress is not None:
+            self._progress.__exit__(*exc)

@@ -1,0 +1,173 @@
+"""Tables of a study: success counts, paired statistics and the flat trial table.
+
+Each writer takes ledger rows (``Ledger.rows()``: flat dicts) and writes one file.
+CSV floats are written with ``repr`` (full precision); NaN is written ``nan``, a missing
+value an empty cell.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections import Counter
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import fields
+from pathlib import Path
+from typing import Any
+
+from microgait.study.ledger import FLAT_COLUMNS
+from microgait.study.results import FAILURE_REASONS
+from microgait.study.stats import PairedComparison
+
+Row = Mapping[str, Any]
+
+#: Columns of ``stats.csv`` (the fields of ``stats.PairedComparison``).
+STATS_COLUMNS: tuple[str, ...] = tuple(f.name for f in fields(PairedComparison))
+
+
+def success_counts(
+    rows: Iterable[Row], robots: Sequence[str], conditions: Sequence[str]
+) -> dict[tuple[str, str], dict[str, Any]]:
+    """Per (robot, condition): trials, succeeded and a Counter of failure reasons."""
+    table = {
+        (r, c): {"trials": 0, "succeeded": 0, "reasons": Counter()}
+        for r in robots
+        for c in conditions
+    }
+    for row in rows:
+        cell = table.get((row["robot"], row["condition"]))
+        if cell is None:
+            continue
+        cell["trials"] += 1
+        if row["success"]:
+            cell["succeeded"] += 1
+        else:
+            cell["reasons"][row["failure_reason"] or "unknown"] += 1
+    return table
+
+
+def success_markdown(rows: Sequence[Row], robots: Sequence[str], conditions: Sequence[str]) -> str:
+    """The paper's success table (conditions × robots), then failures by reason."""
+    table = success_counts(rows, robots, conditions)
+    lines = [
+        "## Successful trials",
+        "",
+        "| condition | " + " | ".join(robots) + " |",
+        "|---|" + "---:|" * len(robots),
+    ]
+    for c in conditions:
+        cells = []
+        for r in robots:
+            cell = table[(r, c)]
+            rate = 100.0 * cell["succeeded"] / cell["trials"] if cell["trials"] else math.nan
+            cells.append(
+                f"{cell['succeeded']}/{cell['trials']} ({rate:.0f} %)" if cell["trials"] else "–"
+            )
+        lines.append(f"| {c} | " + " | ".join(cells) + " |")
+    reasons = failure_reasons_found(table)
+    lines += ["", "## Failures by reason", ""]
+    if not reasons:
+        lines.append("No trial failed.")
+        return "\n".join(lines) + "\n"
+    lines += [
+        "| robot | condition | failed | " + " | ".join(reasons) + " |",
+        "|---|---|---:|" + "---:|" * len(reasons),
+    ]
+    for r in robots:
+        for c in conditions:
+            cell = table[(r, c)]
+            failed = cell["trials"] - cell["succeeded"]
+            counts = " | ".join(str(cell["reasons"].get(k, 0)) for k in reasons)
+            lines.append(f"| {r} | {c} | {failed} | {counts} |")
+    return "\n".join(lines) + "\n"
+
+
+def failure_reasons_found(table: Mapping[tuple[str, str], Mapping[str, Any]]) -> list[str]:
+    found: Counter[str] = Counter()
+    for cell in table.values():
+        found.update(cell["reasons"])
+    known = [k for k in FAILURE_REASONS if found[k]]
+    return known + sorted(k for k in found if k not in FAILURE_REASONS)
+
+
+def write_success_csv(
+    path: Path, rows: Sequence[Row], robots: Sequence[str], conditions: Sequence[str]
+) -> Path:
+    """``success.csv``: one line per (robot, condition), a column per failure reason."""
+    table = success_counts(rows, robots, conditions)
+    extra = [k for k in failure_reasons_found(table) if k not in FAILURE_REASONS]
+    reasons = list(FAILURE_REASONS) + extra
+    with path.open("w", newline="", encoding="utf-8") as f:
+        writer = csv.writer(f)
+        writer.writerow(
+            [
+                "robot",
+                "condition",
+                "trials",
+                "succeeded",
+                "success_rate",
+                *(f"failed_{k}" for k in reasons),
+            ]
+        )
+        for r in robots:
+            for c in conditions:
+                cell = table[(r, c)]
+                rate = cell["succeeded"] / cell["trials"] if cell["trials"] else math.nan
+                writer.writerow(
+                    [
+                        r,
+                        c,
+                        cell["trials"],
+                        cell["succeeded"],
+                        _num(rate),
+                        *(cell["reasons"].get(k, 0) for k in reasons),
+                    ]
+                )
+    return path
+
+
+def write_stats_csv(path: Path, comparisons: Sequence[PairedComparison]) -> Path:
+    """``stats.csv``: one line per paired comparison (columns: STATS_COLUMNS)."""
+    with path.open("w", newline="", encoding="utf-8") as f:
+        writer = csv.writer(f)
+        writer.writerow(STATS_COLUMNS)
+        for c in comparisons:
+            d = c.to_dict()
+            writer.writerow(
+                [_num(d[k]) if isinstance(d[k], float) else d[k] for k in STATS_COLUMNS]
+            )
+    return path
+
+
+def write_trials_table(out: Path, rows: Sequence[Row]) -> list[Path]:
+    """``trials.csv`` always; ``trials.parquet`` too when pyarrow is importable."""
+    path = out / "trials.csv"
+    with path.open("w", newline="", encoding="utf-8") as f:
+        writer = csv.writer(f)
+        writer.writerow(FLAT_COLUMNS)
+        for row in rows:
+            writer.writerow([_cell(row[k]) for k in FLAT_COLUMNS])
+    files = [path]
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError:
+        return files
+    parquet = out / "trials.parquet"
+    pq.write_table(
+        pa.Table.from_pylist([{k: row[k] for k in FLAT_COLUMNS} for row in rows]), parquet
+    )
+    files.append(parquet)
+    return files
+
+
+def _num(value: float) -> str:
+    return "nan" if value is None or not math.isfinite(value) else repr(float(value))
+
+
+def _cell(value: Any) -> Any:
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return int(value)
+    return value

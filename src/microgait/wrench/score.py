@@ -1,0 +1,269 @@
+"""Contact configuration score, Eq. (2) of the paper.
+
+.. math::
+
+    s = w_a s_a + w_s s_s + w_b s_b, \\qquad
+    s_* = \\Big[\\min_{\\mathbf{u} \\in \\mathcal{U}_{*,f}} h_f(\\mathbf{u})\\Big] \\Delta x
+        + \\Big[\\min_{\\mathbf{u} \\in \\mathcal{U}_{*,\\tau}} h_\\tau(\\mathbf{u})\\Big]
+          \\Delta\\theta
+
+with ``h_f(u) = max_{f in W_f} f.u`` and ``h_tau(u) = max_{tau in W_tau} tau.u`` the support
+functions of the force and torque projections of the feasible wrench set (torque about the
+base frame origin by default), so each subscore is a virtual work [J]. ``U_a`` is a
+Fibonacci sphere (``n_directions`` directions) for force and torque alike; ``U_s`` / ``U_b``
+are the directions of the swing- / base-motion-induced force and torque of the planned
+motion. A subscore whose direction set is absent or has only zero rows falls back to ``U_a``.
+
+Many configurations are scored at once: per-contact support values are computed once for
+each direction and summed per subset (support functions of Minkowski sums add).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from microgait.errors import ConfigError
+from microgait.wrench.contact import ContactModel
+from microgait.wrench.directions import DEFAULT_SCORE_DIRECTIONS, fibonacci_sphere, unit_rows
+from microgait.wrench.feasible_set import FeasibleWrenchSet
+
+FloatArray = NDArray[np.float64]
+
+DEFAULT_WEIGHT = 1.0 / 3.0
+"""w_a = w_s = w_b: no disturbance source is preferred a priori."""
+
+DEFAULT_DX_M = 0.01
+"""Virtual linear displacement Delta x [m]."""
+
+DEFAULT_DTHETA_RAD = 0.01
+"""Virtual rotation Delta theta [rad]; with Delta x = 0.01 m, 1 N m weighs as 1 N at 1 m."""
+
+
+def _nonnegative(field: str, value: float) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(field, f"must be a number, got {type(value).__name__}")
+    if not math.isfinite(value) or value < 0.0:
+        raise ConfigError(field, f"must be finite and >= 0, got {value}")
+
+
+@dataclass(frozen=True)
+class ScoreParams:
+    """Parameters of Eq. (2).
+
+    Attributes:
+        w_a: weight of the arbitrary-disturbance subscore [-], >= 0.
+        w_s: weight of the swing-induced subscore [-], >= 0.
+        w_b: weight of the base-motion-induced subscore [-], >= 0.
+        dx_m: virtual linear displacement Delta x [m], >= 0.
+        dtheta_rad: virtual angular displacement Delta theta [rad], >= 0.
+        n_directions: size of the Fibonacci set U_a, >= 1.
+    """
+
+    w_a: float = DEFAULT_WEIGHT
+    w_s: float = DEFAULT_WEIGHT
+    w_b: float = DEFAULT_WEIGHT
+    dx_m: float = DEFAULT_DX_M
+    dtheta_rad: float = DEFAULT_DTHETA_RAD
+    n_directions: int = DEFAULT_SCORE_DIRECTIONS
+
+    def __post_init__(self) -> None:
+        for field in ("w_a", "w_s", "w_b", "dx_m", "dtheta_rad"):
+            _nonnegative(field, getattr(self, field))
+        if self.w_a + self.w_s + self.w_b <= 0.0:
+            raise ConfigError("w_a", "at least one of w_a, w_s, w_b must be > 0")
+        if isinstance(self.n_directions, bool) or not isinstance(self.n_directions, int):
+            raise ConfigError("n_directions", "must be an integer")
+        if self.n_directions < 1:
+            raise ConfigError("n_directions", f"must be >= 1, got {self.n_directions}")
+
+
+@dataclass(frozen=True, eq=False)
+class DisturbanceDirections:
+    """Force and torque disturbance directions of one subscore (U_s or U_b).
+
+    Rows are normalized; zero-norm rows are dropped. An empty or absent side falls back to
+    the default set U_a.
+
+    Attributes:
+        force: (m, 3) force directions [-] or None.
+        torque: (m', 3) torque directions [-] or None.
+    """
+
+    force: FloatArray | None = None
+    torque: FloatArray | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "force", unit_rows(self.force, "force"))
+        object.__setattr__(self, "torque", unit_rows(self.torque, "torque"))
+
+
+@dataclass(frozen=True)
+class Score:
+    """Eq. (2) of one contact configuration.
+
+    Attributes:
+        total: weighted score s [J].
+        a: subscore for arbitrary disturbances s_a [J].
+        s: subscore for swing-induced disturbances s_s [J].
+        b: subscore for base-motion-induced disturbances s_b [J].
+    """
+
+    total: float
+    a: float
+    s: float
+    b: float
+
+
+Directions = DisturbanceDirections | Sequence[DisturbanceDirections | None] | None
+
+
+def _per_subset(directions: Directions, count: int, field: str) -> list[DisturbanceDirections]:
+    if directions is None or isinstance(directions, DisturbanceDirections):
+        shared = directions if directions is not None else DisturbanceDirections()
+        return [shared] * count
+    items = list(directions)
+    if len(items) != count:
+        raise ConfigError(field, f"needs one entry per configuration ({count}), got {len(items)}")
+    return [item if item is not None else DisturbanceDirections() for item in items]
+
+
+def _subset_mask(subsets: Sequence[Sequence[int]], n_contacts: int) -> NDArray[np.bool_]:
+    mask = np.zeros((len(subsets), n_contacts), dtype=bool)
+    for row, subset in enumerate(subsets):
+        indices = np.asarray(list(subset))
+        if indices.size == 0:
+            raise ConfigError(f"subsets.{row}", "must hold at least one contact")
+        if indices.dtype.kind not in "iu" or indices.min() < 0 or indices.max() >= n_contacts:
+            raise ConfigError(f"subsets.{row}", f"indices must be integers in [0, {n_contacts})")
+        if np.unique(indices).size != indices.size:
+            raise ConfigError(f"subsets.{row}", "must not repeat a contact")
+        mask[row, indices] = True
+    return mask
+
+
+def _min_support(
+    mask: NDArray[np.bool_],
+    custom: list[FloatArray],
+    support_of: Callable[[FloatArray], FloatArray],
+    default_min: FloatArray,
+) -> FloatArray:
+    """Per subset ``min_u sum_{i in subset} h_i(u)`` over its custom set or the default.
+
+    Args:
+        mask: (S, N) subset membership.
+        custom: per subset, (m_s, 3) unit directions (m_s = 0: use the default).
+        support_of: (K, 3) directions -> (K, N) per-contact support values.
+        default_min: (S,) minima over the default set.
+    """
+    lengths = np.array([directions.shape[0] for directions in custom])
+    result = default_min.copy()
+    rows = np.flatnonzero(lengths)
+    if rows.size == 0:
+        return result
+    stacked = np.concatenate([custom[row] for row in rows])
+    values = support_of(stacked)  # (K, n)
+    owner = np.repeat(rows, lengths[rows])
+    totals = np.einsum("kn,kn->k", values, mask[owner])
+    starts = np.concatenate([[0], np.cumsum(lengths[rows])[:-1]])
+    result[rows] = np.minimum.reduceat(totals, starts)
+    return result
+
+
+def score_configurations(
+    positions: FloatArray,
+    normals: FloatArray,
+    subsets: Sequence[Sequence[int]],
+    *,
+    model: ContactModel | None = None,
+    params: ScoreParams | None = None,
+    reference: FloatArray | None = None,
+    swing: Directions = None,
+    base: Directions = None,
+    arbitrary: DisturbanceDirections | None = None,
+    tangents: FloatArray | None = None,
+) -> list[Score]:
+    """Eq. (2) for many contact configurations drawn from one pool of contacts.
+
+    Args:
+        positions: (N, 3) pool of contact points in the base frame [m].
+        normals: (N, 3) their normals (anchor toward robot).
+        subsets: per configuration, the indices of its contacts in the pool.
+        model: contact model (default :class:`ContactModel`).
+        params: score parameters (default :class:`ScoreParams`).
+        reference: (3,) torque reference point [m]; default the base frame origin.
+        swing: U_s, shared (one :class:`DisturbanceDirections`) or one entry per subset.
+        base: U_b, shared or one entry per subset.
+        arbitrary: U_a override; each empty side defaults to the Fibonacci set of
+            ``params.n_directions`` directions. U_s and U_b fall back to U_a.
+        tangents: optional (N, 3) friction polygon orientation hints.
+
+    Returns:
+        One :class:`Score` per subset, in order.
+    """
+    params = params if params is not None else ScoreParams()
+    pool = FeasibleWrenchSet(positions, normals, model, reference, tangents=tangents)
+    mask = _subset_mask(subsets, pool.n_contacts)
+    u_a = fibonacci_sphere(params.n_directions)
+    u_a_force, u_a_torque = u_a, u_a
+    if arbitrary is not None:
+        u_a_force = arbitrary.force if arbitrary.force.shape[0] else u_a
+        u_a_torque = arbitrary.torque if arbitrary.torque.shape[0] else u_a
+    weights = mask.astype(np.float64)
+    force_a = weights @ pool.contact_force_support(u_a_force).T  # (S, k)
+    torque_a = weights @ pool.contact_torque_support(u_a_torque).T
+    default_force, default_torque = force_a.min(axis=1), torque_a.min(axis=1)
+    subscores = {"a": default_force * params.dx_m + default_torque * params.dtheta_rad}
+    for name, directions in (("s", swing), ("b", base)):
+        items = _per_subset(directions, len(subsets), name)
+        force_min = _min_support(
+            mask, [item.force for item in items], pool.contact_force_support, default_force
+        )
+        torque_min = _min_support(
+            mask, [item.torque for item in items], pool.contact_torque_support, default_torque
+        )
+        subscores[name] = force_min * params.dx_m + torque_min * params.dtheta_rad
+    total = params.w_a * subscores["a"] + params.w_s * subscores["s"] + params.w_b * subscores["b"]
+    return [
+        Score(
+            float(total[row]),
+            float(subscores["a"][row]),
+            float(subscores["s"][row]),
+            float(subscores["b"][row]),
+        )
+        for row in range(len(subsets))
+    ]
+
+
+def contact_configuration_score(
+    wrench_set: FeasibleWrenchSet,
+    params: ScoreParams | None = None,
+    swing: DisturbanceDirections | None = None,
+    base: DisturbanceDirections | None = None,
+    arbitrary: DisturbanceDirections | None = None,
+) -> Score:
+    """Eq. (2) of one configuration given as a :class:`FeasibleWrenchSet`.
+
+    Args:
+        wrench_set: the configuration (its reference point is the torque reference).
+        params: score parameters.
+        swing: U_s (None: fall back to U_a).
+        base: U_b (None: fall back to U_a).
+        arbitrary: U_a override (None: Fibonacci set of ``params.n_directions``).
+    """
+    return score_configurations(
+        wrench_set.positions,
+        wrench_set.normals,
+        [range(wrench_set.n_contacts)],
+        model=wrench_set.model,
+        params=params,
+        reference=wrench_set.reference,
+        swing=swing,
+        base=base,
+        arbitrary=arbitrary,
+        tangents=wrench_set.tangents,
+    )[0]

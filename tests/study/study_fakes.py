@@ -1,0 +1,88 @@
+"""Fast deterministic stand-ins for the trial simulation (module level: they pickle).
+
+Metrics are a course-level value shared by every condition of a course (so pairs are
+tight) times a per-(condition, metric) effect, plus a little per-trial noise; about one
+trial in six fails. Everything derives from (robot, condition, course seed, study seed).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import time
+
+import numpy as np
+
+from microgait.study.jobs import trial_seed_sequence
+from microgait.study.results import METRIC_NAMES
+
+#: Seconds a fast fake trial sleeps (it must look like work to the pool).
+FAST_SLEEP_S = 0.003
+#: Seconds a slow fake trial sleeps (the resume test kills the study mid-way).
+SLOW_SLEEP_S = 0.2
+#: Relative effect of each gait condition on every metric (0: none).
+EFFECTS = {
+    "baseline": 0.0,
+    "amble": 0.12,
+    "trot": -0.2,
+    "overlap-opt": 0.0,
+    "overlap-50": 0.05,
+    "stride-short": 0.3,
+    "speed-slow": -0.1,
+    "posture-low": 0.0,
+}
+_REASONS = ("planning", "grasp_lost", "timeout")
+
+
+def _hash(*parts: object) -> int:
+    return int(hashlib.sha256("|".join(map(str, parts)).encode()).hexdigest()[:12], 16)
+
+
+def fake_trial(job: dict) -> dict:
+    time.sleep(FAST_SLEEP_S)
+    robot, condition, seed = job["robot_name"], job["condition"], job["course_seed"]
+    h = _hash(robot, condition, seed, job["study_seed"])
+    success = h % 6 != 0
+    course_rng = np.random.default_rng(trial_seed_sequence(seed, job["study_seed"]))
+    course_level = course_rng.uniform(1.0, 3.0, size=len(METRIC_NAMES))
+    trial_rng = np.random.default_rng(h)
+    robot_factor = 1.0 if robot == "ypp" else 1.25
+    effect = EFFECTS.get(condition, 0.0)
+    values = (
+        course_level
+        * robot_factor
+        * (1.0 + effect)
+        * (1.0 + 0.01 * trial_rng.standard_normal(len(METRIC_NAMES)))
+    )
+    metrics = {
+        name: (float(v) if success else float("nan")) for name, v in zip(METRIC_NAMES, values)
+    }
+    return {
+        "robot": robot,
+        "condition": condition,
+        "course_seed": seed,
+        "success": success,
+        "failure_reason": None if success else _REASONS[(h // 6) % len(_REASONS)],
+        "distance_m": 10.0 if success else float((h % 90) / 10.0),
+        "traversal_time_s": float(values[-1] * 30.0) if success else float("nan"),
+        "strides": int(h % 20 + 10),
+        "sim_steps": int(h % 100000),
+        "wall_time_s": float((h % 1000) / 100.0),
+        "params": job["params"],
+        "versions": {"microgait": "fake", "mujoco": "fake", "numpy": np.__version__},
+        "metrics": metrics,
+    }
+
+
+def slow_fake_trial(job: dict) -> dict:
+    time.sleep(SLOW_SLEEP_S)
+    return fake_trial(job)
+
+
+def raising_trial(job: dict) -> dict:
+    """Raises on course 1; dies (like a segfault) on course 2; else a fake trial."""
+    if job["course_seed"] == 1:
+        raise ValueError(f"boom on course {job['course_seed']}")
+    if job["course_seed"] == 2:
+        os._exit(3)
+    return fake_trial(job)
