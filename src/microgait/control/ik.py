@@ -23,13 +23,14 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from microgait.robots.kinematics import LimbKinematics, axis_rotation
+from microgait.robots.kinematics import LimbKinematics, axis_rotation, axis_rotations, conditionings
 from microgait.robots.spec import LimbSpec
 
 #: Default inverse condition number below which a configuration counts as near-singular.
 DEFAULT_SINGULARITY_THRESHOLD = 0.02
 
 _AXIS_LETTER = {"roll": "X", "pitch": "Y", "yaw": "Z"}
+_AXIS_INDEX = {"roll": 0, "pitch": 1, "yaw": 2}
 _Z = np.array([0.0, 0.0, 1.0])
 
 
@@ -73,6 +74,10 @@ class LimbIK:
         self._a2 = self.kin.axes_local[1]
         self._wrist_seq = "".join(_AXIS_LETTER[a] for a in axes[3:])
         self._plane_u = np.cross(self._a2, _Z)  # in-plane direction of a link at angle 90 deg
+        wrist = [_AXIS_INDEX[a] for a in axes[3:]]
+        self._wrist_idx = tuple(wrist)
+        # +1 for cyclic sequences (XYZ, YZX, ZXY), -1 otherwise (Tait-Bryan decomposition)
+        self._wrist_parity = 1.0 if tuple(wrist) in ((0, 1, 2), (1, 2, 0), (2, 0, 1)) else -1.0
 
     def _proximal(self, w: np.ndarray) -> list[np.ndarray]:
         """Branches (q1, q2, q3) placing the wrist centre at ``w`` (limb frame)."""
@@ -138,8 +143,17 @@ class LimbIK:
         Returns:
             The branch inside the limits nearest to ``q_ref``; failures say why.
         """
-        knee_out = q_ref is None
-        q_ref = np.zeros(6) if q_ref is None else np.asarray(q_ref, dtype=float)
+        if q_ref is not None:
+            q, ok, cond = self.solve_many(position, rotation, q_ref, with_conditioning=True)
+            if ok[0]:
+                return IKResult(True, q[0], None, float(cond[0]), bool(cond[0] < self.threshold))
+            reachable = self._branches(
+                np.asarray(position, float).reshape(1, 3), np.asarray(rotation, float).reshape(1, 3, 3)
+            )[1][0]
+            reason = "joint_limits" if reachable else "unreachable"
+            return IKResult(False, np.full(6, np.nan), reason, 0.0, True)
+        knee_out = True
+        q_ref = np.zeros(6)
         Rm = self.kin.rotation_mount
         p_limb = Rm.T @ (np.asarray(position, dtype=float) - self.kin.hip)
         R_limb = Rm.T @ np.asarray(rotation, dtype=float)
@@ -166,3 +180,94 @@ class LimbIK:
             return IKResult(False, nan, "joint_limits", 0.0, True)
         cond = self.kin.conditioning(best)
         return IKResult(True, best, None, cond, cond < self.threshold)
+
+    # -- vectorized -------------------------------------------------------------------
+    def _branches(self, P: np.ndarray, R: np.ndarray):
+        """All 8 closed-form branches for many targets: (n, 8, 6) angles, (n,) reachable."""
+        kin = self.kin
+        L1, L2, L3 = kin.lengths
+        Rm = kin.rotation_mount
+        p = (P - kin.hip) @ Rm
+        Rl = np.einsum("ji,njk->nik", Rm, R)
+        w = p + L3 * Rl[:, :, 2]
+        a1, a2 = self._a1, self._a2
+        A = w @ a2
+        B = w @ np.cross(a1, a2)
+        q1 = np.stack([np.arctan2(-A, B), np.arctan2(A, -B)], axis=1)  # (n, 2)
+        c, s = np.cos(q1), np.sin(q1)
+        a1w = w @ a1
+        cross = np.cross(a1, w)  # (n, 3)
+        # w1 = Rot(a1, q1)^T w (Rodrigues with -q1)
+        w1 = (
+            w[:, None, :] * c[..., None]
+            - cross[:, None, :] * s[..., None]
+            + (a1w[:, None] * (1.0 - c))[..., None] * a1
+        )
+        X = w1 @ self._plane_u
+        Z = w1[..., 2]
+        c3 = (X * X + Z * Z - L1 * L1 - L2 * L2) / (2.0 * L1 * L2)
+        reachable = np.all(np.abs(c3) <= 1.0, axis=1)
+        c3 = np.clip(c3, -1.0, 1.0)
+        phi = np.arctan2(-X, -Z)
+        q3 = np.stack([np.arccos(c3), -np.arccos(c3)], axis=2)  # (n, 2, 2)
+        beta = np.arctan2(L2 * np.sin(q3), L1 + L2 * np.cos(q3))
+        q2 = phi[..., None] - beta
+        q1b = np.broadcast_to(q1[..., None], q2.shape)
+        R3 = axis_rotations(a1, q1b) @ axis_rotations(a2, q2 + q3)  # (n, 2, 2, 3, 3)
+        M = np.swapaxes(R3, -1, -2) @ Rl[:, None, None]
+        i, j, k = self._wrist_idx
+        eps = self._wrist_parity
+        wa = np.arctan2(-eps * M[..., j, k], M[..., k, k])
+        wb = np.arcsin(np.clip(eps * M[..., i, k], -1.0, 1.0))
+        wc = np.arctan2(-eps * M[..., i, j], M[..., i, i])
+        n = len(P)
+        out = np.empty((n, 2, 2, 2, 6))
+        out[..., 0] = q1b[..., None]
+        out[..., 1] = q2[..., None]
+        out[..., 2] = q3[..., None]
+        out[:, :, :, 0, 3], out[:, :, :, 0, 4], out[:, :, :, 0, 5] = wa, wb, wc
+        out[:, :, :, 1, 3], out[:, :, :, 1, 4], out[:, :, :, 1, 5] = wa + np.pi, np.pi - wb, wc + np.pi
+        return out.reshape(n, 8, 6), reachable
+
+    def solve_many(
+        self,
+        positions: np.ndarray,
+        rotations: np.ndarray,
+        q_ref: np.ndarray,
+        with_conditioning: bool = False,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """Vectorized :meth:`solve` for many targets (base frame), one reference.
+
+        Args:
+            positions: (n, 3) end-effector centres [m]; rotations: (n, 3, 3) tool frames.
+            q_ref: (6,) or (n, 6) reference configuration(s) for branch selection and
+                2-pi unwrapping.
+            with_conditioning: also return the inverse condition numbers.
+
+        Returns:
+            q (n, 6) [rad] (NaN where not ok), ok (n,), conditioning (n,) or None.
+        """
+        positions = np.asarray(positions, dtype=float).reshape(-1, 3)
+        rotations = np.asarray(rotations, dtype=float).reshape(-1, 3, 3)
+        n = len(positions)
+        branches, reachable = self._branches(positions, rotations)
+        ref = np.broadcast_to(np.asarray(q_ref, dtype=float), (n, 6))[:, None, :]
+        base = ref + _wrap(branches - ref)
+        lo, hi = self.kin.lower - 1e-9, self.kin.upper + 1e-9
+        options = base[..., None] + np.array([0.0, -2.0 * np.pi, 2.0 * np.pi])
+        inside = (options >= lo[:, None]) & (options <= hi[:, None])
+        dist = np.where(inside, np.abs(options - ref[..., None]), np.inf)
+        pick = np.argmin(dist, axis=-1)
+        fitted = np.take_along_axis(options, pick[..., None], axis=-1)[..., 0]
+        valid = np.all(np.isfinite(np.take_along_axis(dist, pick[..., None], axis=-1)[..., 0]), axis=-1)
+        cost = np.where(valid, np.sum((fitted - ref) ** 2, axis=-1), np.inf)
+        best = np.argmin(cost, axis=1)
+        q = fitted[np.arange(n), best]
+        ok = reachable & np.isfinite(cost[np.arange(n), best])
+        q[~ok] = np.nan
+        cond = None
+        if with_conditioning:
+            cond = np.zeros(n)
+            if ok.any():
+                cond[ok] = conditionings(self.kin, q[ok])
+        return q, ok, cond

@@ -22,60 +22,86 @@ import numpy as np
 
 from microgait.wrench import ContactModel, FeasibleWrenchSet
 
-#: Proximity reading beyond which a non-touching gripper counts as detached [m].
+#: Proximity reading beyond the gripper surface at which a non-touching gripper counts as
+#: detached [m] (the rangefinder measures from the gripper centre).
 DETACH_RANGE_M = 0.005
 #: Consecutive steps of lost contact before a grasp counts as lost (debounce chatter).
 DETACH_STEPS = 20
-#: How often the wrench condition is evaluated [steps].
-WRENCH_CHECK_EVERY = 10
-#: How often the feasible set is rebuilt while the base moves [steps].
-WRENCH_SET_REFRESH = 50
 
 
 class GraspMonitor:
     """Debounced detachment detection from touch and proximity sensors."""
 
-    def __init__(self, n_limbs: int) -> None:
+    def __init__(self, n_limbs: int, gripper_radius_m: float) -> None:
         self.lost_steps = np.zeros(n_limbs, dtype=int)
+        self.range_limit = gripper_radius_m + DETACH_RANGE_M
 
-    def update(self, touch: np.ndarray, proximity: np.ndarray, stance: np.ndarray) -> int | None:
+    def update_block(self, touch: np.ndarray, proximity: np.ndarray, stance: np.ndarray) -> int | None:
         """Returns the index of a lost stance gripper, or None.
 
         Args:
-            touch: (n,) touch sensor readings [N]; proximity: (n,) rangefinder [m] (-1: no hit).
-            stance: (n,) bool, which limbs should be holding.
+            touch: (n, L) touch readings [N] of n consecutive steps; proximity: (n, L)
+                rangefinder readings [m] (-1: nothing in range).
+            stance: (L,) bool, which limbs should be holding (constant over the block).
         """
-        detached = (touch <= 0.0) & ((proximity < 0.0) | (proximity > DETACH_RANGE_M)) & stance
-        self.lost_steps = np.where(detached, self.lost_steps + 1, 0)
-        lost = np.flatnonzero(self.lost_steps >= DETACH_STEPS)
-        return int(lost[0]) if len(lost) else None
+        detached = (touch <= 0.0) & ((proximity < 0.0) | (proximity > self.range_limit))
+        lost = None
+        for k in range(detached.shape[1]):
+            if not stance[k]:
+                self.lost_steps[k] = 0
+                continue
+            column = detached[:, k]
+            ok_rows = np.flatnonzero(~column)
+            if len(ok_rows) == 0:
+                self.lost_steps[k] += len(column)
+                longest = self.lost_steps[k]
+            else:
+                leading = int(ok_rows[0])
+                longest = max(self.lost_steps[k] + leading, _longest_run(column))
+                self.lost_steps[k] = len(column) - 1 - int(ok_rows[-1])
+            if longest >= DETACH_STEPS and lost is None:
+                lost = k
+        return lost
+
+
+def _longest_run(column: np.ndarray) -> int:
+    """Longest run of True in a 1-D bool array."""
+    if not column.any():
+        return 0
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], column.astype(np.int8), [0]])))
+    return int((edges[1::2] - edges[::2]).max())
 
 
 class WrenchMonitor:
-    """The wrench condition W_motion in W_feasible (Eq. 1) for the current stance."""
+    """The wrench condition W_motion in W_feasible (Eq. 1) for the current stance.
 
-    def __init__(self, contact_model: ContactModel, residual_threshold_n: float) -> None:
+    The feasible set is built in the world frame about the robot COM at the moment the
+    stance begins (a fixed point) and reused until the stance changes: a change of
+    coordinates, exact for the model. The motion wrench is moved to that point.
+    """
+
+    def __init__(self, contact_model: ContactModel, residual_threshold_n: float, gripper_radius_m: float) -> None:
         self.model = contact_model
         self.threshold = residual_threshold_n
+        self.radius = gripper_radius_m
         self._set: FeasibleWrenchSet | None = None
         self._key: tuple | None = None
-        self._age = 0
+        self._reference = np.zeros(3)
         self.last_margin = float("nan")
 
-    def margin(
-        self,
-        stance_key: tuple,
-        contact_points_base: np.ndarray,
-        normals_base: np.ndarray,
-        wrench_base: np.ndarray,
-    ) -> float:
-        """Fast margin [N] of ``wrench_base`` (6,) for contacts given in the base frame."""
-        if self._set is None or stance_key != self._key or self._age >= WRENCH_SET_REFRESH:
-            self._set = FeasibleWrenchSet(contact_points_base, normals_base, self.model)
+    def margin(self, stance_key: tuple, contacts: dict, com: np.ndarray, wrench_world: np.ndarray) -> float:
+        """Fast margin [N] of the motion wrench (world, torque about the COM)."""
+        if self._set is None or stance_key != self._key:
+            points = np.array(
+                [contacts[n].position - self.radius * contacts[n].anchor.normal for n in stance_key]
+            )
+            normals = np.array([contacts[n].anchor.normal for n in stance_key])
+            self._reference = com.copy()
+            self._set = FeasibleWrenchSet(points, normals, self.model, reference=self._reference)
             self._key = stance_key
-            self._age = 0
-        self._age += WRENCH_CHECK_EVERY
-        self.last_margin = float(self._set.fast_margin(wrench_base))
+        wrench = wrench_world.copy()
+        wrench[3:] += np.cross(com - self._reference, wrench_world[:3])
+        self.last_margin = float(self._set.fast_margin(wrench))
         return self.last_margin
 
     def infeasible(self, margin: float) -> bool:

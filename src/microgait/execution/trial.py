@@ -23,11 +23,8 @@ from scipy.interpolate import CubicSpline
 from microgait import __version__
 from microgait.control.computed_torque import ComputedTorqueController, ControlGains
 from microgait.courses import generate_course
-from microgait.execution.monitor import (
-    WRENCH_CHECK_EVERY,
-    GraspMonitor,
-    WrenchMonitor,
-)
+from microgait.execution.monitor import GraspMonitor, WrenchMonitor
+from microgait.execution.recorder import StrideRecorder
 from microgait.execution.scene import Scene, build_scene
 from microgait.metrics import MetricAccumulator
 from microgait.planning.gait import GaitParams
@@ -46,9 +43,11 @@ TRAVERSAL_M = 10.0
 #: Duration over which a re-solved stance target blends in after a re-grasp [s].
 REGRASP_BLEND_S = 0.2
 #: Rate of the swing limbs' world-frame feedback (IK against the measured base pose) [steps].
-SWING_FEEDBACK_EVERY = 10
+SWING_FEEDBACK_EVERY = 50
 #: Low-pass gain of that feedback per update (time constant ~ every / gain ms).
-SWING_FEEDBACK_GAIN = 0.25
+SWING_FEEDBACK_GAIN = 0.5
+#: Steps per monitoring chunk: monitors, callbacks and budgets run once per chunk.
+CHUNK_STEPS = 10
 
 FAILURE_REASONS = (
     "planning",
@@ -189,8 +188,11 @@ class TrialRunner:
         self.contact_model = ContactModel(
             friction_coefficient=g.friction, grasp_force_n=g.grasp_force_n
         )
-        self.grasp_monitor = GraspMonitor(len(robot.limbs))
-        self.wrench_monitor = WrenchMonitor(self.contact_model, gait.wrench_residual_threshold_n)
+        self.grasp_monitor = GraspMonitor(len(robot.limbs), g.sphere_radius_m)
+        self.wrench_monitor = WrenchMonitor(
+            self.contact_model, gait.wrench_residual_threshold_n, g.sphere_radius_m
+        )
+        self.recorder = StrideRecorder(self.model, self.index, robot)
         self.steps = 0
         self.strides = 0
         self.min_margin = float("inf")
@@ -280,76 +282,106 @@ class TrialRunner:
         spline = CubicSpline(plan.times, plan.q, axis=0, bc_type="clamped")
         return spline(t), spline(t, 1), spline(t, 2)
 
+    def _events(self, plan: StridePlan, n_steps: int) -> list[tuple[int, int, int]]:
+        """(step, kind, limb) of the gripper events: 0 release (adhesion off), 1 gripper
+        free (sigma_2 starts), 2 grasp (adhesion on, sigma_5), 3 grasp done."""
+        events: list[tuple[int, int, int]] = []
+        for k, name in enumerate(self.robot.limb_names):
+            st = plan.schedule.swing_window(name)[0] + plan.swings[name].stage_times
+            events += [
+                (int(round(st[0] / self.dt)), 0, k),
+                (int(round(st[1] / self.dt)), 1, k),
+                (int(round(st[4] / self.dt)), 2, k),
+                (min(int(round(st[5] / self.dt)), n_steps - 1), 3, k),
+            ]
+        return sorted(events)
+
     def _execute(self, plan: StridePlan, stance: StanceState, wall0: float) -> StanceState:
+        """Run one stride at 1 kHz. Per step only the controller runs in Python; signals
+        are copied into per-stride buffers, and monitors, metrics and callbacks work on
+        chunks of CHUNK_STEPS steps."""
         model, data, idx, opts = self.model, self.data, self.index, self.options
         n_steps = int(round(plan.duration_s / self.dt)) + 1
         q_des, qd_des, qdd_des = self._spline(plan, n_steps)
-        limbs = self.robot.limb_names
-        # events: (step, kind, limb index)
-        events: list[tuple[int, int, int]] = []
-        for k, name in enumerate(limbs):
-            swing = plan.swings[name]
-            start = plan.schedule.swing_window(name)[0]
-            st = start + swing.stage_times
-            events += [
-                (int(round(st[0] / self.dt)), 0, k),  # release: adhesion off
-                (int(round(st[1] / self.dt)), 1, k),  # gripper free (sigma_2 starts)
-                (int(round(st[4] / self.dt)), 2, k),  # grasp: adhesion on
-                (min(int(round(st[5] / self.dt)), n_steps - 1), 3, k),  # grasp done
-            ]
-        events.sort()
+        events = self._events(plan, n_steps)
         contacts = dict(stance.contacts)
         for t0, t1, score in plan.configurations:
             self.metrics.add_configuration_score(score, t1 - t0)
+        rec = self.recorder
+        rec.start_stride(n_steps)
         ev = 0
-        sim_budget = opts.sim_time_budget_s
-        wall_budget = opts.wall_time_budget_s
         frame_every = (
             max(1, int(round(1.0 / (opts.frame_rate_hz * self.dt)))) if opts.frame_callback else 0
         )
         progress_every = int(round(0.1 / self.dt))
-        hip_f, hip_t = idx.hip_force_adr, idx.hip_torque_adr
-        for s in range(n_steps):
-            while ev < len(events) and events[ev][0] <= s:
-                _, kind, k = events[ev]
-                ev += 1
-                self._event(kind, k, plan, contacts, q_des, qd_des, qdd_des, s)
-            if s % SWING_FEEDBACK_EVERY == 0 and self.in_swing.any():
-                self._swing_feedback(plan, q_des, s)
-            np.add(q_des[s], self.correction, out=self._q_cmd)
-            mujoco.mj_step1(model, data)
-            tau = self.controller.apply(data, self._q_cmd, qd_des[s], qdd_des[s])
-            mujoco.mj_step2(model, data)
-            self.steps += 1
-            # divergence: MuJoCo's auto-reset is disabled; a bad state ends the trial
-            if (
-                data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number
-                or not np.isfinite(data.qacc).all()
-            ):
-                raise _TrialEnd(
-                    "diverged", f"non-finite or huge acceleration at t={data.time:.3f} s"
-                )
-            self._record_step(tau, hip_f, hip_t)
-            if s % WRENCH_CHECK_EVERY == 0:
-                self._check_wrench(contacts)
-            lost = self.grasp_monitor.update(
-                data.sensordata[idx.touch_adr], data.sensordata[idx.range_adr], self.stance_mask
-            )
-            if lost is not None:
-                raise _TrialEnd("grasp_lost", f"limb {limbs[lost]} detached at t={data.time:.3f} s")
-            if frame_every and self.steps % frame_every == 0:
-                opts.frame_callback(model, data)
-            if self.steps % progress_every == 0:
-                if opts.progress:
-                    opts.progress(self._distance(), self.strides, data.time)
-                if wall_budget is not None and time.perf_counter() - wall0 > wall_budget:
-                    raise _TrialEnd("timeout", f"wall-time budget {wall_budget:.0f} s exceeded")
-                if sim_budget is not None and data.time > sim_budget:
-                    raise _TrialEnd("timeout", f"simulated-time budget {sim_budget:.0f} s exceeded")
-            if self._distance() >= self.options.traversal_m:
-                raise _TrialEnd(None)
+        qpos_l, qvel_l, motor = idx.qpos_slice, idx.dof_slice, idx.motor_slice
+        controller = self.controller
+        step1, step2 = mujoco.mj_step1, mujoco.mj_step2
+        correction, q_cmd = self.correction, self._q_cmd
+        sens, tau_buf, qvel_buf, q_buf, free_buf = rec.sens, rec.tau, rec.qvel, rec.q, rec.free
+        try:
+            for s in range(n_steps):
+                while ev < len(events) and events[ev][0] <= s:
+                    _, kind, k = events[ev]
+                    ev += 1
+                    self._event(kind, k, plan, contacts, q_des, qd_des, qdd_des, s)
+                if s % SWING_FEEDBACK_EVERY == 0 and self.in_swing.any():
+                    self._swing_feedback(plan, q_des, s)
+                np.add(q_des[s], correction, out=q_cmd)
+                step1(model, data)
+                controller.apply(data, q_cmd, qd_des[s], qdd_des[s])
+                step2(model, data)
+                sens[s] = data.sensordata
+                tau_buf[s] = data.actuator_force[motor]
+                qvel_buf[s] = data.qvel[qvel_l]
+                q_buf[s] = data.qpos[qpos_l]
+                free_buf[s] = self.swinging_free
+                rec.written = s + 1
+                self.steps += 1
+                if (s + 1) % CHUNK_STEPS == 0 or s == n_steps - 1:
+                    self._chunk(s + 1, contacts, wall0, frame_every, progress_every)
+        finally:
+            rec.flush(self.metrics)
         end = plan.base.sample(np.array([plan.duration_s]))
         return StanceState(end.positions[0], end.rotations[0], contacts, q_des[-1].copy())
+
+    def _chunk(self, n_done: int, contacts, wall0: float, frame_every: int, progress_every: int) -> None:
+        """Monitors and bookkeeping for the steps recorded since the last chunk."""
+        data, opts = self.data, self.options
+        rec = self.recorder
+        lo = rec.checked
+        rec.checked = n_done
+        # divergence: MuJoCo's auto-reset is disabled; a bad state ends the trial
+        if data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number or not np.isfinite(
+            data.qacc
+        ).all():
+            raise _TrialEnd("diverged", f"non-finite or huge acceleration at t={data.time:.3f} s")
+        lost = self.grasp_monitor.update_block(
+            rec.touch(lo, n_done), rec.proximity(lo, n_done), self.stance_mask
+        )
+        if lost is not None:
+            name = self.robot.limb_names[lost]
+            raise _TrialEnd("grasp_lost", f"limb {name} detached at t={data.time:.3f} s")
+        self._check_wrench(contacts, rec.filtered_wrench(n_done - 1))
+        if opts.record_every and self.steps % opts.record_every < CHUNK_STEPS:
+            wrench = rec.filtered_wrench(n_done - 1)
+            self.series.append(
+                (data.time, self._distance(), float(np.linalg.norm(data.qvel[0:3])),
+                 *(wrench if wrench is not None else np.full(6, np.nan)),
+                 self.wrench_monitor.last_margin, *self.stance_mask.astype(float))
+            )
+        if frame_every and self.steps % frame_every < CHUNK_STEPS:
+            opts.frame_callback(self.model, data)
+        if self.steps % progress_every < CHUNK_STEPS:
+            if opts.progress:
+                opts.progress(self._distance(), self.strides, data.time)
+            wall_budget, sim_budget = opts.wall_time_budget_s, opts.sim_time_budget_s
+            if wall_budget is not None and time.perf_counter() - wall0 > wall_budget:
+                raise _TrialEnd("timeout", f"wall-time budget {wall_budget:.0f} s exceeded")
+            if sim_budget is not None and data.time > sim_budget:
+                raise _TrialEnd("timeout", f"simulated-time budget {sim_budget:.0f} s exceeded")
+        if self._distance() >= self.options.traversal_m:
+            raise _TrialEnd(None)
 
     def _event(self, kind, k, plan, contacts, q_des, qd_des, qdd_des, s) -> None:
         data, idx = self.data, self.index
@@ -395,14 +427,14 @@ class TrialRunner:
             sample = plan.swings[name].sample(np.array([t - start]))
             cols = slice(6 * k, 6 * k + 6)
             q_plan = q_des[s, cols]
-            result = self.planner.iks[name].solve(
+            q, ok, _ = self.planner.iks[name].solve_many(
                 base_R.T @ (sample.positions[0] - base_p),
                 base_R.T @ sample.rotations[0],
-                q_ref=q_plan + self.correction[cols],
+                q_plan + self.correction[cols],
             )
-            if result.ok:
+            if ok[0]:
                 self.correction[cols] += SWING_FEEDBACK_GAIN * (
-                    (result.q - q_plan) - self.correction[cols]
+                    (q[0] - q_plan) - self.correction[cols]
                 )
 
     def _resolve_stance(self, k, plan, contact, q_des, qd_des, qdd_des, s) -> None:
@@ -412,22 +444,18 @@ class TrialRunner:
             return
         t = np.arange(s, n_steps) * self.dt
         grid = np.unique(np.concatenate([[t[0]], plan.times[plan.times > t[0]], [t[-1]]]))
+        if len(grid) < 3:
+            return
         samples = plan.base.sample(grid)
+        R_b, p_b = samples.rotations, samples.positions
         ik = self.planner.iks[self.robot.limb_names[k]]
         cols = slice(6 * k, 6 * k + 6)
-        q_ref = q_des[s, cols]
-        q_grid = np.empty((len(grid), 6))
-        for i in range(len(grid)):
-            R_b, p_b = samples.rotations[i], samples.positions[i]
-            result = ik.solve(
-                R_b.T @ (contact.position - p_b), R_b.T @ contact.rotation, q_ref=q_ref
-            )
-            if not result.ok:
-                return  # keep the planned targets; the monitor watches the grasp
-            q_grid[i] = q_ref = result.q
-        spline = CubicSpline(grid, q_grid, axis=0, bc_type="clamped") if len(grid) > 2 else None
-        if spline is None:
-            return
+        P = np.einsum("nji,j->ni", R_b, contact.position) - np.einsum("nji,nj->ni", R_b, p_b)
+        R = np.einsum("nji,jk->nik", R_b, contact.rotation)
+        q_grid, ok, _ = ik.solve_many(P, R, q_des[s, cols])
+        if not ok.all():
+            return  # keep the planned targets; the monitor watches the grasp
+        spline = CubicSpline(grid, q_grid, axis=0, bc_type="clamped")
         new_q, new_qd, new_qdd = spline(t), spline(t, 1), spline(t, 2)
         offset = q_des[s, cols] - new_q[0]
         x = np.clip((t - t[0]) / REGRASP_BLEND_S, 0.0, 1.0)
@@ -438,68 +466,21 @@ class TrialRunner:
         qd_des[s:, cols] = new_qd + wd[:, None] * offset
         qdd_des[s:, cols] = new_qdd + wdd[:, None] * offset
 
-    def _record_step(self, tau, hip_f, hip_t) -> None:
-        data, idx = self.data, self.index
-        mujoco.mj_subtreeVel(self.model, data)
-        b = idx.base_body
-        com_vel = data.subtree_linvel[b]
-        angmom = data.subtree_angmom[b]
-        swing_wrench = None
-        if self.swinging_free.any():
-            base_R = data.xmat[b].reshape(3, 3)
-            base_p = data.xpos[b]
-            f_sum = np.zeros(3)
-            t_sum = np.zeros(3)
-            for k in np.flatnonzero(self.swinging_free):
-                if data.sensordata[idx.touch_adr[k]] > 0.0:
-                    continue  # touching a rail: not a free swing
-                R_site = data.site_xmat[idx.hip_site[k]].reshape(3, 3)
-                f = R_site @ data.sensordata[hip_f[k] : hip_f[k] + 3]
-                tq = R_site @ data.sensordata[hip_t[k] : hip_t[k] + 3]
-                r = data.site_xpos[idx.hip_site[k]] - base_p
-                f_sum += f
-                t_sum += tq + np.cross(r, f)
-            swing_wrench = np.concatenate([base_R.T @ f_sum, base_R.T @ t_sum])
-        self.metrics.add_step(com_vel, angmom, tau, data.qvel[idx.dof_limb], swing_wrench)
-        if self.options.record_every and self.steps % self.options.record_every == 0:
-            self.series.append(
-                (
-                    data.time,
-                    self._distance(),
-                    float(np.linalg.norm(data.qvel[0:3])),
-                    *self.metrics.last_wb_wrench,
-                    self.wrench_monitor.last_margin,
-                    *self.stance_mask.astype(float),
-                )
-            )
-
-    def _check_wrench(self, contacts) -> None:
-        data, idx = self.data, self.index
-        b = idx.base_body
-        wrench_world = self.metrics.last_wb_wrench
+    def _check_wrench(self, contacts, wrench_world: np.ndarray | None) -> None:
+        """Eq. (1) for the current stance, in the world frame about the robot COM."""
+        if wrench_world is None:
+            return
         if not self.stance_mask.any():
             raise _TrialEnd("grasp_lost", "no limb is holding")
-        base_R = data.xmat[b].reshape(3, 3)
-        base_p = data.xpos[b]
-        com = data.subtree_com[b]
-        force = wrench_world[:3]
-        torque = wrench_world[3:] + np.cross(com - base_p, force)
-        wrench_base = np.concatenate([base_R.T @ force, base_R.T @ torque])
-        names = [n for n, m in zip(self.robot.limb_names, self.stance_mask) if m]
-        r = self.robot.gripper.sphere_radius_m
-        points = np.array(
-            [
-                base_R.T @ (contacts[n].position - r * contacts[n].anchor.normal - base_p)
-                for n in names
-            ]
-        )
-        normals = np.array([base_R.T @ contacts[n].anchor.normal for n in names])
-        margin = self.wrench_monitor.margin(tuple(names), points, normals, wrench_base)
+        data = self.data
+        com = data.subtree_com[self.index.base_body]
+        names = tuple(n for n, m in zip(self.robot.limb_names, self.stance_mask) if m)
+        margin = self.wrench_monitor.margin(names, contacts, com, wrench_world)
         if margin < self.min_margin:
             self.min_margin = margin
         if self.wrench_monitor.infeasible(margin):
             raise _TrialEnd(
-                "wrench_infeasible", f"wrench margin {margin:.1f} N at t={data.time:.3f} s"
+                "wrench_infeasible", f"wrench residual {-margin:.1f} N at t={data.time:.3f} s"
             )
 
 

@@ -73,6 +73,12 @@ class MovingDifference:
 class _MagnitudeStats:
     __slots__ = ("sum_sq", "peak", "n")
 
+    def add_many(self, magnitudes: np.ndarray) -> None:
+        if len(magnitudes):
+            self.sum_sq += float(magnitudes @ magnitudes)
+            self.peak = max(self.peak, float(magnitudes.max()))
+            self.n += len(magnitudes)
+
     def __init__(self) -> None:
         self.sum_sq = 0.0
         self.peak = 0.0
@@ -150,6 +156,51 @@ class MetricAccumulator:
         self.torque_sq += float(joint_torque @ joint_torque)
         self.velocity_sq += float(joint_velocity @ joint_velocity)
         self.joint_samples += len(joint_torque)
+
+    def add_block(
+        self,
+        com_velocity: np.ndarray,
+        angular_momentum_com: np.ndarray,
+        joint_torque: np.ndarray,
+        joint_velocity: np.ndarray,
+        swing_wrench: np.ndarray,
+    ) -> None:
+        """Many consecutive steps at once (same result as :meth:`add_step` per row).
+
+        Args:
+            com_velocity: (n, 3); angular_momentum_com: (n, 3); joint_torque and
+                joint_velocity: (n, J); swing_wrench: (n, 6) with NaN rows where no limb
+                is in swing (counted as zero).
+        """
+        n = len(com_velocity)
+        if n == 0:
+            return
+        momenta = np.empty((n, 6))
+        momenta[:, :3] = com_velocity * self.mass
+        momenta[:, 3:] = angular_momentum_com
+        md = self.momentum
+        W = len(md.buffer)
+        # oldest-first history of the ring buffer, then the new rows
+        history = np.roll(md.buffer, -md.head, axis=0)[max(0, W - md.count) :]
+        series = np.vstack([history, momenta])
+        k = len(history)  # rows of history before the block
+        first = max(W, k)  # first index (in series) with a full window behind it
+        if first < len(series):
+            wrench = (series[first:] - series[first - W : len(series) - W]) / md.window_s
+            self.last_wb_wrench = wrench[-1].copy()
+            self.wb_force.add_many(np.linalg.norm(wrench[:, :3], axis=1))
+            self.wb_torque.add_many(np.linalg.norm(wrench[:, 3:], axis=1))
+        for row in momenta[-W:]:
+            md.buffer[md.head] = row
+            md.head = (md.head + 1) % W
+        md.count += n
+        swing = np.nan_to_num(swing_wrench, nan=0.0)
+        self.swing_force.add_many(np.linalg.norm(swing[:, :3], axis=1))
+        self.swing_torque.add_many(np.linalg.norm(swing[:, 3:], axis=1))
+        self.work += float(np.abs(joint_torque * joint_velocity).sum()) * self.dt
+        self.torque_sq += float(np.einsum("ij,ij->", joint_torque, joint_torque))
+        self.velocity_sq += float(np.einsum("ij,ij->", joint_velocity, joint_velocity))
+        self.joint_samples += joint_torque.size
 
     def add_configuration_score(self, score: float, duration_s: float) -> None:
         """A contact configuration that was in effect for ``duration_s``."""

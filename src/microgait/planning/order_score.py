@@ -100,39 +100,18 @@ class OrderScorer:
         return positions, normals, subsets, swing_dirs, spans
 
     def _score_many(self, jobs):
-        """Score the configurations of many schedules in one batch."""
-        positions, normals, subsets, swing_dirs, base_dirs, owners, spans = (
-            [],
-            [],
-            [],
-            [],
-            [],
-            [],
-            [],
-        )
-        for job_index, (schedule, stance, targets, base, swings) in enumerate(jobs):
-            p, n, subs, sd, sp = self._configuration_rows(schedule, stance, targets, base, swings)
-            offset = len(positions)
-            positions += p
-            normals += n
-            subsets += [[offset + i for i in s] for s in subs]
-            swing_dirs += sd
-            bd = self._base_directions(base)
-            base_dirs += [bd] * len(subs)
-            owners += [job_index] * len(subs)
-            spans += sp
-        scores = score_configurations(
-            np.array(positions),
-            np.array(normals),
-            subsets,
-            model=self.model,
-            params=self.params,
-            swing=swing_dirs,
-            base=base_dirs,
-        )
-        per_job: list[list[tuple[float, float, float]]] = [[] for _ in jobs]
-        for owner, (t0, t1), score in zip(owners, spans, scores):
-            per_job[owner].append((t0, t1, score.total))
+        """Score the configurations of many schedules (one pool of contacts per schedule:
+        a configuration's support only involves its own few contacts)."""
+        per_job: list[list[tuple[float, float, float]]] = []
+        for schedule, stance, targets, base, swings in jobs:
+            positions, normals, subsets, swing_dirs, spans = self._configuration_rows(
+                schedule, stance, targets, base, swings
+            )
+            scores = score_configurations(
+                np.array(positions), np.array(normals), subsets, model=self.model,
+                params=self.params, swing=swing_dirs, base=self._base_directions(base),
+            )
+            per_job.append([(t0, t1, sc.total) for (t0, t1), sc in zip(spans, scores)])
         return per_job
 
     @staticmethod

@@ -112,6 +112,10 @@ def select_targets(
 
 #: Clearance the transit keeps above intermediate handrails (gripper surface to rail) [m].
 RAIL_CLEARANCE_M = 0.04
+#: Largest joint change between two planning samples before it counts as a branch switch [rad].
+_MAX_BRANCH_JUMP_RAD = 0.5
+#: Passes of the vectorized IK that use the previous sample as the branch reference.
+_BRANCH_PASSES = 2
 #: Transit phase range in which intermediate rails are cleared by the lift [-].
 _TRANSIT_U_MIN = 0.05
 #: Largest transit lift the planner may use to clear handrails [m].
@@ -379,85 +383,88 @@ class StridePlanner:
         return None
 
     # -- low level ---------------------------------------------------------------------
-    def _limb_pose_world(self, name, t, stance, schedule, swings, target_poses):
-        """Planned end-effector pose of limb ``name`` at stride time ``t`` (world)."""
+    def _limb_poses_world(self, name, times, stance, schedule, swings, target_poses):
+        """Planned end-effector poses (n, 3), (n, 3, 3) of limb ``name`` at stride times."""
         start, end = schedule.swing_window(name)
-        if t < start:
-            c = stance.contacts[name]
-            return c.position, c.rotation
-        if t >= end:
-            p, R = target_poses[name]
-            return p - R[:, 2] * self.gait.approach_preload_m, R
-        samples = swings[name].sample(np.array([t - start]))
-        return samples.positions[0], samples.rotations[0]
+        n = len(times)
+        c = stance.contacts[name]
+        p_t, R_t = target_poses[name]
+        positions = np.empty((n, 3))
+        rotations = np.empty((n, 3, 3))
+        before, after = times < start, times >= end
+        during = ~before & ~after
+        positions[before], rotations[before] = c.position, c.rotation
+        positions[after], rotations[after] = p_t - R_t[:, 2] * self.gait.approach_preload_m, R_t
+        if during.any():
+            samples = swings[name].sample(times[during] - start)
+            positions[during], rotations[during] = samples.positions, samples.rotations
+        return positions, rotations
 
-    def _solve_all(self, t, base_p, base_R, stance, schedule, swings, target_poses, q_ref):
-        q = np.empty(6 * len(self.limb_names))
-        worst = None
+    def _solve_all(
+        self, times, base, stance, schedule, swings, target_poses, with_conditioning, dense=True
+    ):
+        """Whole-body IK at many stride times.
+
+        Returns:
+            q (n, n_limbs * 6), the first failure (time index, limb, reason) or None, and
+            per limb the inverse condition numbers (when requested).
+        """
+        samples = base.sample(times)
+        R_b, p_b = samples.rotations, samples.positions
+        q = np.empty((len(times), 6 * len(self.limb_names)))
+        failure = None
+        conds = {}
         for k, name in enumerate(self.limb_names):
-            p, R = self._limb_pose_world(name, t, stance, schedule, swings, target_poses)
-            result = self.iks[name].solve(
-                base_R.T @ (p - base_p), base_R.T @ R, q_ref=q_ref[6 * k : 6 * k + 6]
-            )
-            if not result.ok:
-                return None, (name, result.reason)
-            q[6 * k : 6 * k + 6] = result.q
-            if result.near_singular:
-                worst = (name, "near_singular")
-        return q, worst
+            P, R = self._limb_poses_world(name, times, stance, schedule, swings, target_poses)
+            P_base = np.einsum("nji,nj->ni", R_b, P - p_b)
+            R_base = np.einsum("nji,njk->nik", R_b, R)
+            ik = self.iks[name]
+            q0 = stance.q[6 * k : 6 * k + 6]
+            qk, ok, _ = ik.solve_many(P_base, R_base, q0)
+            for _ in range(_BRANCH_PASSES):  # continuity: each sample near its predecessor
+                ref = np.vstack([q0, np.where(np.isfinite(qk[:-1]), qk[:-1], q0)])
+                qk, ok, cond = ik.solve_many(P_base, R_base, ref, with_conditioning)
+            if not ok.all():
+                i = int(np.flatnonzero(~ok)[0])
+                if failure is None or i < failure[0]:
+                    failure = (i, name, "unreachable or outside joint limits")
+            q[:, 6 * k : 6 * k + 6] = qk
+            conds[name] = cond
+        if failure is None and dense:
+            jumps = np.abs(np.diff(q, axis=0)).max(axis=1) if len(times) > 1 else np.zeros(0)
+            if len(jumps) and jumps.max() > _MAX_BRANCH_JUMP_RAD:
+                i = int(np.argmax(jumps)) + 1
+                limb = self.limb_names[int(np.argmax(np.abs(q[i] - q[i - 1]))) // 6]
+                failure = (i, limb, "IK branch switch")
+        return q, failure, conds
 
     def _key_stage_problem(self, stance, schedule, base, swings, target_poses):
         """Full-body IK at every swing-stage boundary; (kind, limb, text) on failure."""
-        times = sorted(
+        times = np.array(sorted(
             {
                 float(schedule.swing_window(n)[0] + s)
                 for n in self.limb_names
                 for s in swings[n].stage_times
             }
+        ))
+        q, failure, conds = self._solve_all(
+            times, base, stance, schedule, swings, target_poses, True, dense=False
         )
-        samples = base.sample(np.array(times))
-        q_ref = stance.q
-        for i, t in enumerate(times):
-            q, problem = self._solve_all(
-                t,
-                samples.positions[i],
-                samples.rotations[i],
-                stance,
-                schedule,
-                swings,
-                target_poses,
-                q_ref,
-            )
-            if q is None:
-                return "planning", problem[0], f"limb {problem[0]} {problem[1]} at t={t:.2f} s"
-            if problem is not None:
-                return "planning", problem[0], f"limb {problem[0]} near-singular at t={t:.2f} s"
-            q_ref = q
+        if failure is not None:
+            i, limb, why = failure
+            return "planning", limb, f"limb {limb} {why} at t={times[i]:.2f} s"
+        for name, cond in conds.items():
+            if (cond < self.gait.singularity_threshold).any():
+                i = int(np.argmin(cond))
+                return "planning", name, f"limb {name} near-singular at t={times[i]:.2f} s"
         return None
 
     def _whole_body_ik(self, stance, schedule, base, swings, target_poses):
         duration = schedule.stride_duration_s
         n = max(2, int(np.ceil(duration * self.gait.planning_rate_hz)) + 1)
         times = np.linspace(0.0, duration, n)
-        samples = base.sample(times)
-        q = np.empty((n, 6 * len(self.limb_names)))
-        q_ref = stance.q
-        for i, t in enumerate(times):
-            qi, problem = self._solve_all(
-                float(t),
-                samples.positions[i],
-                samples.rotations[i],
-                stance,
-                schedule,
-                swings,
-                target_poses,
-                q_ref,
-            )
-            if qi is None:
-                return (
-                    times,
-                    q,
-                    ("planning", problem[0], f"limb {problem[0]} {problem[1]} at t={t:.2f} s"),
-                )
-            q[i] = q_ref = qi
+        q, failure, _ = self._solve_all(times, base, stance, schedule, swings, target_poses, False)
+        if failure is not None:
+            i, limb, why = failure
+            return times, q, ("planning", limb, f"limb {limb} {why} at t={times[i]:.2f} s")
         return times, q, None

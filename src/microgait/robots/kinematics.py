@@ -111,3 +111,42 @@ class LimbKinematics:
 
     def within_limits(self, q: np.ndarray, tol: float = 1e-9) -> bool:
         return bool(np.all(q >= self.lower - tol) and np.all(q <= self.upper + tol))
+
+
+def axis_rotations(axis: np.ndarray, angles: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) rotations by ``angles`` (...) [rad] about one unit ``axis`` (Rodrigues)."""
+    c, s = np.cos(angles)[..., None, None], np.sin(angles)[..., None, None]
+    x, y, z = axis
+    K = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    return c * np.eye(3) + s * K + (1.0 - c) * np.outer(axis, axis)
+
+
+def jacobians(kin: LimbKinematics, q: np.ndarray) -> np.ndarray:
+    """(n, 6, 6) geometric Jacobians [linear; angular] of many configurations (n, 6)."""
+    n = len(q)
+    L1, L2, L3 = kin.lengths
+    R = np.broadcast_to(kin.rotation_mount, (n, 3, 3)).copy()
+    point = np.broadcast_to(kin.hip, (n, 3)).copy()
+    axes = np.empty((n, 6, 3))
+    origins = np.empty((n, 6, 3))
+    for i in range(6):
+        axes[:, i] = R @ kin.axes_local[i]
+        origins[:, i] = point
+        R = R @ axis_rotations(kin.axes_local[i], q[:, i])
+        if i == 1:
+            point = point + R[:, :, 2] * -L1
+        elif i == 2:
+            point = point + R[:, :, 2] * -L2
+    ee = point + R[:, :, 2] * -L3
+    J = np.empty((n, 6, 6))
+    J[:, :3] = np.cross(axes, ee[:, None, :] - origins).transpose(0, 2, 1)
+    J[:, 3:] = axes.transpose(0, 2, 1)
+    return J
+
+
+def conditionings(kin: LimbKinematics, q: np.ndarray) -> np.ndarray:
+    """(n,) inverse condition numbers of the scaled Jacobians (see LimbKinematics)."""
+    J = jacobians(kin, q)
+    J[:, 3:] *= kin.lengths.sum()
+    s = np.linalg.svd(J, compute_uv=False)
+    return s[:, -1] / s[:, 0]

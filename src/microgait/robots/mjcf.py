@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from microgait.errors import ModelBuildError
 from microgait.robots.inertia import MassPart, box, combine, rod, solid_sphere
 from microgait.robots.spec import AXIS_VECTORS, LimbSpec, RobotSpec
 
@@ -138,7 +139,8 @@ def _add_limb(spec: mujoco.MjSpec, base: mujoco.MjsBody, robot: RobotSpec, limb:
             body.add_geom(
                 default=spec.find_default("visual"),
                 type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                fromto=[0, 0, 0, 0, 0, -link_length],
+                # link 3 stops at the gripper sphere, out of the rangefinder's view
+                fromto=[0, 0, 0, 0, 0, -(link_length - (robot.gripper.sphere_radius_m if index == 6 else 0.0))],
                 size=[limb.link_radius_m * (0.6 if index == 6 else 1.0), 0, 0],
                 rgba=list(_LINK_RGBA),
             )
@@ -249,6 +251,11 @@ def add_robot(spec: mujoco.MjSpec, robot: RobotSpec) -> mujoco.MjsBody:
             objname=f"{limb.name}_range",
         )
         rangefinder.intprm[0] = 1  # data="dist": distance along the gripper axis [m]
+    # whole-robot momentum: COM velocity and angular momentum about the COM
+    spec.add_sensor(name="robot_com_vel", type=mujoco.mjtSensor.mjSENS_SUBTREELINVEL,
+                    objtype=mujoco.mjtObj.mjOBJ_BODY, objname="base")
+    spec.add_sensor(name="robot_angmom", type=mujoco.mjtSensor.mjSENS_SUBTREEANGMOM,
+                    objtype=mujoco.mjtObj.mjOBJ_BODY, objname="base")
     for limb in robot.limbs:
         for kind, sensor_type in (("force", mujoco.mjtSensor.mjSENS_FORCE), ("torque", mujoco.mjtSensor.mjSENS_TORQUE)):
             spec.add_sensor(
@@ -297,6 +304,10 @@ class RobotIndex:
         hip_force_adr / hip_torque_adr: (n_limbs,) sensordata addresses of the hip
             force/torque sensors (the wrench the base exerts on link 1, in the hip site frame).
         hip_site: (n_limbs,) hip force/torque site ids. limb_body: (n_limbs,) link-1 body ids.
+        com_vel_adr / angmom_adr: sensordata addresses of the robot's COM velocity and
+            angular momentum about its COM.
+        qpos_slice / dof_slice / motor_slice: the same limb addresses as contiguous slices
+            (views instead of copies in the control loop).
         base_body: base body id. n_limbs: number of limbs.
     """
 
@@ -312,6 +323,11 @@ class RobotIndex:
     hip_torque_adr: np.ndarray
     hip_site: np.ndarray
     limb_body: np.ndarray
+    com_vel_adr: int
+    angmom_adr: int
+    qpos_slice: slice
+    dof_slice: slice
+    motor_slice: slice
     base_body: int
     n_limbs: int
 
@@ -345,6 +361,19 @@ class RobotIndex:
             hip_torque_adr=model.sensor_adr[ids(sensor, [f"{n}_hip_torque" for n in names])].copy(),
             hip_site=ids(mujoco.mjtObj.mjOBJ_SITE, [f"{n}_hip_ft" for n in names]),
             limb_body=ids(mujoco.mjtObj.mjOBJ_BODY, [f"{n}_link1" for n in names]),
+            com_vel_adr=int(model.sensor_adr[ids(sensor, ["robot_com_vel"])[0]]),
+            angmom_adr=int(model.sensor_adr[ids(sensor, ["robot_angmom"])[0]]),
+            qpos_slice=_as_slice(model.jnt_qposadr[joints]),
+            dof_slice=_as_slice(model.jnt_dofadr[joints]),
+            motor_slice=_as_slice(np.array(motor)),
             base_body=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "base"),
             n_limbs=len(names),
         )
+
+
+def _as_slice(addresses: np.ndarray) -> slice:
+    """The contiguous run ``addresses`` as a slice (the builder lays limbs out in order)."""
+    start = int(addresses[0])
+    if not np.array_equal(addresses, np.arange(start, start + len(addresses))):
+        raise ModelBuildError("limb joints, dofs and motors must be contiguous in the model")
+    return slice(start, start + len(addresses))

@@ -1,0 +1,115 @@
+"""Per-stride signal buffers: one row per 1 kHz step, post-processed in blocks.
+
+The control loop copies ``sensordata``, the motor torques, the limb joint velocities and
+positions, and the free-swing flags into preallocated arrays; everything derived from them
+(whole-body and swing-induced wrenches, work, RMS values) is computed vectorized when a
+chunk is checked or the stride ends. Nothing per step allocates, and memory is bounded by
+the longest stride.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from microgait.metrics import MetricAccumulator
+from microgait.metrics.accumulators import WB_FILTER_WINDOW_S
+from microgait.robots.kinematics import axis_rotations
+from microgait.robots.mjcf import RobotIndex
+from microgait.robots.spec import AXIS_VECTORS, RobotSpec
+
+
+class StrideRecorder:
+    """Buffers of one stride and the momentum history the 0.1 s filter needs."""
+
+    def __init__(self, model: mujoco.MjModel, index: RobotIndex, robot: RobotSpec) -> None:
+        self.index = index
+        self.mass = robot.total_mass_kg
+        self.dt = float(model.opt.timestep)
+        self.window = int(round(WB_FILTER_WINDOW_S / self.dt))
+        self.n_sens = model.nsensordata
+        self.n_limbs = len(robot.limbs)
+        self.n_joints = 6 * self.n_limbs
+        self.hips = np.array([l.mount_position_m for l in robot.limbs])
+        self.mounts = np.array([l.rotation_limb_to_base() for l in robot.limbs])
+        self.axis1 = np.array([AXIS_VECTORS[l.joints[0].axis] for l in robot.limbs])
+        self._history = np.zeros((0, 6))  # momenta of the last steps of earlier strides
+        self.capacity = 0
+        self.written = 0
+        self.checked = 0
+
+    def start_stride(self, n_steps: int) -> None:
+        if n_steps > self.capacity:
+            self.capacity = n_steps
+            self.sens = np.zeros((n_steps, self.n_sens))
+            self.tau = np.zeros((n_steps, self.n_joints))
+            self.qvel = np.zeros((n_steps, self.n_joints))
+            self.q = np.zeros((n_steps, self.n_joints))
+            self.free = np.zeros((n_steps, self.n_limbs), dtype=bool)
+        self.written = 0
+        self.checked = 0
+
+    # -- views -------------------------------------------------------------------------
+    def touch(self, lo: int, hi: int) -> np.ndarray:
+        return self.sens[lo:hi, self.index.touch_adr]
+
+    def proximity(self, lo: int, hi: int) -> np.ndarray:
+        return self.sens[lo:hi, self.index.range_adr]
+
+    def momenta(self, lo: int, hi: int) -> np.ndarray:
+        """(n, 6) linear momentum [kg m/s] and angular momentum about the COM."""
+        i, j = self.index.com_vel_adr, self.index.angmom_adr
+        out = np.empty((hi - lo, 6))
+        out[:, :3] = self.sens[lo:hi, i : i + 3] * self.mass
+        out[:, 3:] = self.sens[lo:hi, j : j + 3]
+        return out
+
+    def filtered_wrench(self, s: int) -> np.ndarray | None:
+        """Whole-body motion-induced wrench at step s of this stride (world; torque about
+        the COM): the 0.1 s moving average of the momentum derivative, or None while
+        fewer than 0.1 s have been simulated."""
+        now = self.momenta(s, s + 1)[0]
+        back = s - self.window
+        if back >= 0:
+            then = self.momenta(back, back + 1)[0]
+        elif len(self._history) >= -back:
+            then = self._history[back]
+        else:
+            return None
+        return (now - then) / (self.window * self.dt)
+
+    def swing_wrench(self, lo: int, hi: int) -> np.ndarray:
+        """(n, 6) wrench from the limbs in free swing to the base (base frame, torque about
+        the base origin), NaN rows where no limb swings freely."""
+        idx = self.index
+        free = self.free[lo:hi] & (self.touch(lo, hi) <= 0.0)
+        out = np.full((hi - lo, 6), np.nan)
+        rows = free.any(axis=1)
+        if not rows.any():
+            return out
+        out[rows] = 0.0
+        for k in np.flatnonzero(free.any(axis=0)):
+            m = free[:, k]
+            R = self.mounts[k] @ axis_rotations(self.axis1[k], self.q[lo:hi][m, 6 * k])
+            f = np.einsum("nij,nj->ni", R, self.sens[lo:hi][m, idx.hip_force_adr[k] : idx.hip_force_adr[k] + 3])
+            t = np.einsum("nij,nj->ni", R, self.sens[lo:hi][m, idx.hip_torque_adr[k] : idx.hip_torque_adr[k] + 3])
+            out[m, :3] += f
+            out[m, 3:] += t + np.cross(self.hips[k], f)
+        return out
+
+    def flush(self, metrics: MetricAccumulator) -> None:
+        """Add the stride's recorded steps to the metrics and keep the momentum tail."""
+        n = self.written
+        if n == 0:
+            return
+        i, j = self.index.com_vel_adr, self.index.angmom_adr
+        metrics.add_block(
+            self.sens[:n, i : i + 3],
+            self.sens[:n, j : j + 3],
+            self.tau[:n],
+            self.qvel[:n],
+            self.swing_wrench(0, n),
+        )
+        tail = self.momenta(max(0, n - self.window), n)
+        self._history = np.vstack([self._history, tail])[-self.window :]
+        self.written = 0
