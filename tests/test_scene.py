@@ -11,7 +11,7 @@ from microgait.control.ik import LimbIK
 from microgait.execution.grasp_probe import pull_test
 from microgait.robots import BUILTIN_ROBOTS, load_robot
 
-from conftest import cached_scene
+from scene_cache import cached_scene
 
 
 def _warnings(data: mujoco.MjData) -> int:
