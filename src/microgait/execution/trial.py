@@ -356,13 +356,6 @@ class TrialRunner:
             data.qacc
         ).all():
             raise _TrialEnd("diverged", f"non-finite or huge acceleration at t={data.time:.3f} s")
-        lost = self.grasp_monitor.update_block(
-            rec.touch(lo, n_done), rec.proximity(lo, n_done), self.stance_mask
-        )
-        if lost is not None:
-            name = self.robot.limb_names[lost]
-            raise _TrialEnd("grasp_lost", f"limb {name} detached at t={data.time:.3f} s")
-        self._check_wrench(contacts, rec.filtered_wrench(n_done - 1))
         if opts.record_every and self.steps % opts.record_every < CHUNK_STEPS:
             wrench = rec.filtered_wrench(n_done - 1)
             self.series.append(
@@ -370,6 +363,13 @@ class TrialRunner:
                  *(wrench if wrench is not None else np.full(6, np.nan)),
                  self.wrench_monitor.last_margin, *self.stance_mask.astype(float))
             )
+        lost = self.grasp_monitor.update_block(
+            rec.touch(lo, n_done), rec.proximity(lo, n_done), self.stance_mask
+        )
+        if lost is not None:
+            name = self.robot.limb_names[lost]
+            raise _TrialEnd("grasp_lost", f"limb {name} detached at t={data.time:.3f} s")
+        self._check_wrench(contacts, rec.filtered_wrench(n_done - 1))
         if frame_every and self.steps % frame_every < CHUNK_STEPS:
             opts.frame_callback(self.model, data)
         if self.steps % progress_every < CHUNK_STEPS:

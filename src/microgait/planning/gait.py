@@ -11,13 +11,24 @@ from __future__ import annotations
 import math
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError, field_validator
 
 from microgait.errors import ConfigError
 
-PositiveFloat = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
-NonNegFloat = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
-Fraction = Annotated[float, Field(ge=0.0, le=1.0, allow_inf_nan=False)]
+#: Slowest base or swing speed a gait may ask for [m/s]. The planner samples a stride at
+#: the planning rate and the trial at 1 kHz, so a stride's arrays grow as 1/speed; at this
+#: speed a 0.6 m stride already takes a minute of simulated time.
+MIN_SPEED_M_S = 0.01
+#: Fastest planning rate [Hz]: the 1 kHz control rate (faster IK samples are never used).
+MAX_PLANNING_RATE_HZ = 1000.0
+#: Longest release or grasp stage [s] (a stage longer than this cannot fit a trial budget).
+MAX_STAGE_TIME_S = 10.0
+
+# Numbers are strict: a bool or a string ("0.5") is a wrong type, not a number.
+PositiveFloat = Annotated[float, Strict(), Field(gt=0.0, allow_inf_nan=False)]
+NonNegFloat = Annotated[float, Strict(), Field(ge=0.0, allow_inf_nan=False)]
+Fraction = Annotated[float, Strict(), Field(ge=0.0, le=1.0, allow_inf_nan=False)]
+StageTime = Annotated[float, Strict(), Field(gt=0.0, le=MAX_STAGE_TIME_S, allow_inf_nan=False)]
 
 SwingOrderPolicy = Literal["opt", "amble", "trot"]
 
@@ -41,7 +52,7 @@ class GaitParams(BaseModel):
     """Nominal base height: clearance of the base frame from the contact plane [m]."""
     stance_length_m: PositiveFloat = 0.9
     """Distance between hind and front anchors of the start stance [m]."""
-    base_blend_fraction: Annotated[float, Field(gt=0.0, le=0.5)] = 0.3
+    base_blend_fraction: Annotated[float, Strict(), Field(gt=0.0, le=0.5)] = 0.3
     """Duration of each polynomial blend of the base trapezoid, as a fraction of the stride."""
     swing_speed_limit_m_s: PositiveFloat = 1.0
     """Peak end-effector speed allowed during a swing [m/s]."""
@@ -49,9 +60,9 @@ class GaitParams(BaseModel):
     """Normal retreat / approach distance and transit offset along the contact z-axis [m]."""
     transit_lift_m: NonNegFloat = 0.05
     """Extra mid-transit lift along the interpolated contact z-axis [m] (0 at both ends)."""
-    release_time_s: PositiveFloat = 0.2
+    release_time_s: StageTime = 0.2
     """Duration of the release stage sigma_1 [s]."""
-    grasp_time_s: PositiveFloat = 0.2
+    grasp_time_s: StageTime = 0.2
     """Duration of the grasp stage sigma_5 [s]."""
     approach_preload_m: NonNegFloat = 0.003
     """Depth into the rail at which the normal approach ends [m] (engages the adhesion)."""
@@ -59,9 +70,11 @@ class GaitParams(BaseModel):
     """Inverse condition number below which a key-stage configuration is near-singular."""
     self_collision_margin_m: NonNegFloat = 0.01
     """Minimum clearance between limb (and base) capsules along a planned stride [m]."""
-    anchor_search_pairs: Annotated[int, Field(ge=0, le=5)] = 2
+    anchor_search_pairs: Annotated[int, Strict(), Field(ge=0, le=5)] = 2
     """How many pairs before/after the nominal target the plan modification may try."""
-    planning_rate_hz: PositiveFloat = 50.0
+    planning_rate_hz: Annotated[
+        float, Strict(), Field(gt=0.0, le=MAX_PLANNING_RATE_HZ, allow_inf_nan=False)
+    ] = 50.0
     """Rate of whole-body IK samples, interpolated to the 1 kHz controller [Hz]."""
     kp_per_s2: PositiveFloat = 1.0e4
     """Computed-torque proportional gain (inertia-scaled) [1/s^2]."""
@@ -84,6 +97,13 @@ class GaitParams(BaseModel):
                 return float(value)
             except ValueError:
                 raise ValueError("must be 'opt' or a fraction in [0, 1]") from None
+        return value
+
+    @field_validator("max_base_speed_m_s", "swing_speed_limit_m_s")
+    @classmethod
+    def _not_too_slow(cls, value: float) -> float:
+        if value < MIN_SPEED_M_S:
+            raise ValueError(f"must be at least {MIN_SPEED_M_S} m/s, got {value}")
         return value
 
     def to_dict(self) -> dict[str, Any]:

@@ -124,7 +124,7 @@ class OrderScorer:
         configs = self._score_many([(schedule, stance, targets, base, swings)])[0]
         return self._weighted(configs), configs
 
-    def rank(
+    def scores(
         self,
         orders: Sequence[tuple[str, ...]],
         stance,
@@ -134,8 +134,8 @@ class OrderScorer:
         lifts: dict[str, float],
         base_for: Callable[[float], object],
         base_duration_s: float,
-    ) -> list[tuple[str, ...]]:
-        """Orders sorted by decreasing duration-weighted score (stable for ties)."""
+    ) -> list[float]:
+        """Duration-weighted contact configuration score of every order."""
         gait = self.gait
         nominal_swings = {}
         for name in self.names:
@@ -143,23 +143,19 @@ class OrderScorer:
             p_t, R_t = target_poses[name]
             duration = gait.release_time_s + gait.grasp_time_s + lengths[name]
             nominal_swings[name] = plan_swing(
-                c.position,
-                c.rotation,
-                p_t,
-                R_t,
-                clearance_m=gait.swing_clearance_m,
-                lift_m=lifts[name],
-                preload_m=gait.approach_preload_m,
-                release_time_s=gait.release_time_s,
-                grasp_time_s=gait.grasp_time_s,
-                swing_duration_s=duration,
+                c.position, c.rotation, p_t, R_t,
+                clearance_m=gait.swing_clearance_m, lift_m=lifts[name],
+                preload_m=gait.approach_preload_m, release_time_s=gait.release_time_s,
+                grasp_time_s=gait.grasp_time_s, swing_duration_s=duration,
             )
         jobs = []
         for order in orders:
             schedule = build_schedule(order, lengths, gait, base_duration_s)
-            jobs.append(
-                (schedule, stance, targets, base_for(schedule.stride_duration_s), nominal_swings)
-            )
-        scores = [self._weighted(c) for c in self._score_many(jobs)]
+            jobs.append((schedule, stance, targets, base_for(schedule.stride_duration_s), nominal_swings))
+        return [self._weighted(c) for c in self._score_many(jobs)]
+
+    def rank(self, orders: Sequence[tuple[str, ...]], *args) -> list[tuple[str, ...]]:
+        """Orders sorted by decreasing score (stable: ties keep the enumeration order)."""
+        scores = self.scores(orders, *args)
         ranked = sorted(range(len(orders)), key=lambda i: -scores[i])
         return [orders[i] for i in ranked]

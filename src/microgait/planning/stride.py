@@ -21,7 +21,7 @@ from microgait.control.ik import LimbIK
 from microgait.courses.anchors import Anchor, Course
 from microgait.errors import MicrogaitError
 from microgait.planning.base_trajectory import BaseTrajectory, TrapezoidProfile
-from microgait.planning.collision import SelfCollisionChecker
+from microgait.planning.collision import SelfCollisionChecker, point_box_distances
 from microgait.planning.coordination import (
     SwingSchedule,
     all_orders,
@@ -110,72 +110,19 @@ def select_targets(
     return targets
 
 
-#: Clearance the transit keeps above intermediate handrails (gripper surface to rail) [m].
-RAIL_CLEARANCE_M = 0.04
+#: Clearance the swinging gripper keeps from other handrails (sphere surface to box) [m].
+RAIL_CLEARANCE_M = 0.02
 #: Largest joint change between two planning samples before it counts as a branch switch [rad].
 _MAX_BRANCH_JUMP_RAD = 0.5
 #: Passes of the vectorized IK that use the previous sample as the branch reference.
 _BRANCH_PASSES = 2
+#: Iterations of the lift search and samples of the swing it checks.
+_LIFT_ITERATIONS = 10
+_CLEARANCE_SAMPLES = 160
 #: Transit phase range in which intermediate rails are cleared by the lift [-].
 _TRANSIT_U_MIN = 0.05
 #: Largest transit lift the planner may use to clear handrails [m].
 MAX_TRANSIT_LIFT_M = 0.35
-
-
-def transit_lift(
-    course: Course,
-    start: Anchor,
-    target: Anchor,
-    p_start: np.ndarray,
-    p_target: np.ndarray,
-    clearance_m: float,
-    nominal_lift_m: float,
-    gripper_radius_m: float,
-) -> float:
-    """Transit lift that keeps the gripper above every handrail between two anchors.
-
-    The naive transit (straight line plus the clearance offset along the interpolated
-    contact z-axis) can pass through an intermediate rail that sits higher than the two
-    anchors. For each top-face corner of the rails between (and beside) the two anchors,
-    the lift bump ``h * 4u(1-u)`` is raised until the gripper surface clears the corner by
-    :data:`RAIL_CLEARANCE_M` along the local z-axis; never below the nominal lift.
-    """
-    lift = nominal_lift_m
-    half = course.rail_half_size_m
-    line = p_target - p_start
-    length2 = float(line @ line)
-    if length2 < 1e-12:
-        return lift
-    z0, z1 = start.normal, target.normal
-    grid = np.array(
-        [
-            [sx * half[0], sy * half[1], 0.0]
-            for sx in np.linspace(-1, 1, 5)
-            for sy in (-1.0, 0.0, 1.0)
-        ]
-    )
-    reach = gripper_radius_m + RAIL_CLEARANCE_M
-    lo, hi = sorted((start.pair, target.pair))
-    for anchor in course.anchors:
-        if anchor.id in (start.id, target.id) or not lo <= anchor.pair <= hi:
-            continue
-        points = anchor.position + grid @ anchor.rotation.T
-        u = (points - p_start) @ line / length2
-        for point, ui in zip(points, u):
-            if not _TRANSIT_U_MIN < ui < 1.0 - _TRANSIT_U_MIN:
-                continue  # beyond the transit ends: the normal retreat/approach handle those
-            z = (1 - ui) * z0 + ui * z1
-            z /= np.linalg.norm(z)
-            path = p_start + ui * line + clearance_m * z
-            offset = point - path
-            lateral = offset - (offset @ z) * z
-            if np.linalg.norm(lateral) > reach:
-                continue
-            height = -(offset @ z)  # gripper centre above the rail point, before the lift
-            need = reach - height
-            if need > 0:
-                lift = max(lift, need / (4 * ui * (1 - ui)))
-    return float(min(lift, MAX_TRANSIT_LIFT_M))
 
 
 def _valid_assignment(robot: RobotSpec, targets: dict[str, Anchor]) -> bool:
@@ -292,23 +239,18 @@ class StridePlanner:
             p_t = anchor.position + anchor.normal * self.gripper_offset
             target_poses[name] = (p_t, R_t)
             c = stance.contacts[name]
-            lifts[name] = transit_lift(
-                self.course,
-                c.anchor,
-                anchor,
-                c.position,
-                p_t,
-                gait.swing_clearance_m,
-                gait.transit_lift_m,
-                self.gripper_offset,
-            )
+            lift, clearance = self._rail_safe_lift(c, anchor, p_t, R_t)
+            if clearance < 0.0:
+                failures["planning"] += 1
+                failing_limbs[name] += 1
+                details.append(
+                    f"limb {name}: its swing to anchor {anchor.id} passes through a handrail "
+                    f"({clearance * 1000:.0f} mm) even with the largest transit lift"
+                )
+                return None
+            lifts[name] = lift
             lengths[name] = swing_path_length(
-                c.position,
-                c.rotation,
-                p_t,
-                R_t,
-                gait.swing_clearance_m,
-                lifts[name],
+                c.position, c.rotation, p_t, R_t, gait.swing_clearance_m, lift,
                 gait.approach_preload_m,
             )
         base_for = lambda duration: BaseTrajectory(  # noqa: E731
@@ -319,12 +261,15 @@ class StridePlanner:
             duration,
             gait.base_blend_fraction,
         )
+        score_args = (stance, targets, target_poses, lengths, lifts, base_for, base_duration)
+        self.last_order_scores = None
         if self.fixed_order is not None:
             orders = [self.fixed_order]
         else:
-            orders = self.scorer.rank(
-                self.orders, stance, targets, target_poses, lengths, lifts, base_for, base_duration
-            )
+            scores = self.scorer.scores(self.orders, *score_args)
+            self.last_order_scores = dict(zip(self.orders, scores))
+            ranked = sorted(range(len(self.orders)), key=lambda i: -scores[i])
+            orders = [self.orders[i] for i in ranked]
         for order in orders:
             schedule = build_schedule(order, lengths, gait, base_duration)
             base = base_for(schedule.stride_duration_s)
@@ -381,6 +326,53 @@ class StridePlanner:
                 + ([f"swing order -> {'-'.join(order)}"] if order != orders[0] else []),
             )
         return None
+
+    # -- handrail clearance -------------------------------------------------------------
+    def _rail_safe_lift(self, contact: LimbContact, target: Anchor, p_t, R_t) -> tuple[float, float]:
+        """Transit lift that keeps the gripper sphere RAIL_CLEARANCE_M from every other rail.
+
+        Starts from the nominal lift; while the sampled swing (sigma_2 to sigma_4) comes
+        closer than the clearance to a handrail box during the transit, the lift bump is
+        raised by the deficit over 4u(1-u) at the worst point. Returns the lift and the
+        smallest clearance left [m] (negative: the swing cannot avoid a rail, e.g. in a
+        normal retreat or approach, which the lift does not change).
+        """
+        gait = self.gait
+        lift = gait.transit_lift_m
+        lo, hi = sorted((contact.anchor.pair, target.pair))
+        rails = [a for a in self.course.side(target.side) if lo - 1 <= a.pair <= hi + 1]
+        # the start rail is left by the retreat and the target rail reached by the approach:
+        # they are checked during the transit only
+        is_start = np.array([a.id == contact.anchor.id for a in rails])
+        is_target = np.array([a.id == target.id for a in rails])
+        centres = np.array([self.course.rail_centre(a) for a in rails])
+        rotations = np.array([a.rotation for a in rails])
+        half = np.array(self.course.rail_half_size_m)
+        clearance = -np.inf
+        for _ in range(_LIFT_ITERATIONS):
+            swing = plan_swing(
+                contact.position, contact.rotation, p_t, R_t, clearance_m=gait.swing_clearance_m,
+                lift_m=lift, preload_m=gait.approach_preload_m, release_time_s=gait.release_time_s,
+                grasp_time_s=gait.grasp_time_s,
+                swing_duration_s=gait.release_time_s + gait.grasp_time_s + 1.0,
+            )
+            t = np.linspace(swing.stage_times[1], swing.stage_times[4], _CLEARANCE_SAMPLES)
+            points = swing.sample(t).positions
+            local = np.einsum("rji,rnj->rni", rotations, points[None] - centres[:, None])
+            gaps = point_box_distances(local, half) - self.gripper_offset  # (rails, samples)
+            stage = swing.stage_at(t)
+            gaps[np.ix_(is_start, stage <= 2)] = np.inf
+            gaps[np.ix_(is_target, stage >= 4)] = np.inf
+            worst = np.unravel_index(int(np.argmin(gaps)), gaps.shape)
+            clearance = float(gaps[worst])
+            if clearance >= RAIL_CLEARANCE_M:
+                return lift, clearance
+            if stage[worst[1]] != 3 or lift >= MAX_TRANSIT_LIFT_M:
+                break
+            t3 = swing.stage_times[2:4]
+            u = float(np.clip((t[worst[1]] - t3[0]) / max(t3[1] - t3[0], 1e-9), 0.05, 0.95))
+            lift = min(MAX_TRANSIT_LIFT_M, lift + (RAIL_CLEARANCE_M - clearance) / (4 * u * (1 - u)) + 0.005)
+        return lift, clearance
 
     # -- low level ---------------------------------------------------------------------
     def _limb_poses_world(self, name, times, stance, schedule, swings, target_poses):
