@@ -19,6 +19,11 @@ from scipy.spatial.transform import Rotation
 from microgait.courses.anchors import Anchor, Course
 from microgait.errors import ConfigError
 
+#: Largest course (and study) seed: seeds are stored as SQLite INTEGER (signed 64-bit).
+MAX_SEED = 2**63 - 1
+#: Most handrail pairs of one course (a 10 m course has about 50).
+MAX_PAIRS = 10_000
+
 
 @dataclass(frozen=True)
 class CourseParams:
@@ -36,7 +41,7 @@ class CourseParams:
     #: Extra course length beyond the start stance and the traversal [m].
     margin_m: float = 3.0
     #: Handrail box half extents in the anchor frame: along the rail, across, thickness [m].
-    rail_half_size_m: tuple[float, float, float] = (0.10, 0.025, 0.015)
+    rail_half_size_m: tuple[float, float, float] = (0.06, 0.025, 0.015)
 
     def __post_init__(self) -> None:
         for name in ("pair_dx_m", "pair_dy_m", "pair_dz_m", "separation_y_m", "in_pair_dx_m",
@@ -48,8 +53,19 @@ class CourseParams:
             raise ConfigError("course.pair_dx_m", "pairs must advance (low > 0)")
         if not 0 <= self.max_rotation_deg < 90:
             raise ConfigError("course.max_rotation_deg", "must lie in [0, 90)")
-        if not self.traversal_m > 0 or not self.margin_m >= 0:
-            raise ConfigError("course.traversal_m", "must be positive (margin_m >= 0)")
+        if not (math.isfinite(self.traversal_m) and self.traversal_m > 0):
+            raise ConfigError("course.traversal_m", "must be finite and positive")
+        if not (math.isfinite(self.margin_m) and self.margin_m >= 0):
+            raise ConfigError("course.margin_m", "must be finite and >= 0")
+        if len(self.rail_half_size_m) != 3 or not all(
+            math.isfinite(h) and h > 0 for h in self.rail_half_size_m
+        ):
+            raise ConfigError("course.rail_half_size_m", "must be three finite positive numbers")
+        if self.n_pairs > MAX_PAIRS:
+            raise ConfigError(
+                "course.pair_dx_m",
+                f"{self.n_pairs} handrail pairs needed (at most {MAX_PAIRS}): raise the low end",
+            )
 
     @property
     def n_pairs(self) -> int:
@@ -72,10 +88,12 @@ def generate_course(seed: int, params: CourseParams | None = None) -> Course:
     """Generate the course of ``seed`` (same seed, same course).
 
     Raises:
-        ConfigError: negative or non-integer seed.
+        ConfigError: negative, non-integer or too large (> MAX_SEED) seed.
     """
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ConfigError("seed", f"must be a non-negative integer, got {seed!r}")
+    if seed > MAX_SEED:
+        raise ConfigError("seed", f"must be at most {MAX_SEED}, got {seed}")
     params = params or CourseParams()
     rng = course_rng(int(seed))
     anchors: list[Anchor] = []
