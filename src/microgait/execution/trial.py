@@ -19,6 +19,7 @@ from typing import Any
 import mujoco
 import numpy as np
 from scipy.interpolate import CubicSpline
+from scipy.spatial.transform import Rotation
 
 from microgait import __version__
 from microgait.control.computed_torque import ComputedTorqueController, ControlGains
@@ -42,6 +43,8 @@ from microgait.wrench import ContactModel
 TRAVERSAL_M = 10.0
 #: Duration over which a re-solved stance target blends in after a re-grasp [s].
 REGRASP_BLEND_S = 0.2
+#: Shortest time over which a measured base offset is blended back to the plan [s].
+REBASE_MIN_S = 0.5
 #: Rate of the swing limbs' world-frame feedback (IK against the measured base pose) [steps].
 SWING_FEEDBACK_EVERY = 50
 #: Low-pass gain of that feedback per update (time constant ~ every / gain ms).
@@ -407,7 +410,7 @@ class TrialRunner:
             cols = slice(6 * k, 6 * k + 6)
             q_des[s:, cols] += self.correction[cols]  # bake the swing feedback in
             self.correction[cols] = 0.0
-            self._resolve_stance(k, plan, contacts[name], q_des, qd_des, qdd_des, s)
+            self._rebase(plan, contacts, q_des, qd_des, qdd_des, s)
 
     def _swing_feedback(self, plan: StridePlan, q_des: np.ndarray, s: int) -> None:
         """Track the planned world-frame gripper path from the measured base pose.
@@ -437,34 +440,69 @@ class TrialRunner:
                     (q[0] - q_plan) - self.correction[cols]
                 )
 
-    def _resolve_stance(self, k, plan, contact, q_des, qd_des, qdd_des, s) -> None:
-        """Re-solve limb k's remaining targets against its measured grasp pose."""
+    def _rebase(self, plan: StridePlan, contacts, q_des, qd_des, qdd_des, s) -> None:
+        """Re-solve every stance limb's remaining targets after a re-grasp.
+
+        The base is unactuated: while few limbs hold it (two-contact phases have no moment
+        capacity about their contact line) it drifts from the plan. After each grasp the
+        rest of the stride's base trajectory starts from the measured base pose and blends
+        back to the planned one by the end of the stride (quintic weight), and all stance
+        limbs are re-solved against it and their measured gripper poses. The new targets
+        are blended in over REGRASP_BLEND_S, so nothing jumps and the limbs stop fighting
+        each other over a base pose they cannot reach.
+        """
         n_steps = len(q_des)
-        if s >= n_steps - 1:
+        if s >= n_steps - 2:
             return
+        data, idx = self.data, self.index
         t = np.arange(s, n_steps) * self.dt
         grid = np.unique(np.concatenate([[t[0]], plan.times[plan.times > t[0]], [t[-1]]]))
         if len(grid) < 3:
             return
-        samples = plan.base.sample(grid)
-        R_b, p_b = samples.rotations, samples.positions
-        ik = self.planner.iks[self.robot.limb_names[k]]
-        cols = slice(6 * k, 6 * k + 6)
-        P = np.einsum("nji,j->ni", R_b, contact.position) - np.einsum("nji,nj->ni", R_b, p_b)
-        R = np.einsum("nji,jk->nik", R_b, contact.rotation)
-        q_grid, ok, _ = ik.solve_many(P, R, q_des[s, cols])
-        if not ok.all():
-            return  # keep the planned targets; the monitor watches the grasp
-        spline = CubicSpline(grid, q_grid, axis=0, bc_type="clamped")
-        new_q, new_qd, new_qdd = spline(t), spline(t, 1), spline(t, 2)
-        offset = q_des[s, cols] - new_q[0]
-        x = np.clip((t - t[0]) / REGRASP_BLEND_S, 0.0, 1.0)
-        w = 1.0 - (10 * x**3 - 15 * x**4 + 6 * x**5)
-        wd = -(30 * x**2 - 60 * x**3 + 30 * x**4) / REGRASP_BLEND_S
-        wdd = -(60 * x - 180 * x**2 + 120 * x**3) / REGRASP_BLEND_S**2
-        q_des[s:, cols] = new_q + w[:, None] * offset
-        qd_des[s:, cols] = new_qd + wd[:, None] * offset
-        qdd_des[s:, cols] = new_qdd + wdd[:, None] * offset
+        planned = plan.base.sample(grid)
+        p_err = data.xpos[idx.base_body] - planned.positions[0]
+        R_meas = data.xmat[idx.base_body].reshape(3, 3)
+        rot_err = Rotation.from_rotvec(
+            Rotation.from_matrix(R_meas @ planned.rotations[0].T).as_rotvec()
+        )
+        xb = np.clip((t - t[0]) / REGRASP_BLEND_S, 0.0, 1.0)
+        wb = 1.0 - (10 * xb**3 - 15 * xb**4 + 6 * xb**5)
+        wbd = -(30 * xb**2 - 60 * xb**3 + 30 * xb**4) / REGRASP_BLEND_S
+        wbdd = -(60 * xb - 180 * xb**2 + 120 * xb**3) / REGRASP_BLEND_S**2
+        for k, name in enumerate(self.robot.limb_names):
+            if not self.stance_mask[k]:
+                continue
+            swing_start = plan.schedule.swing_window(name)[0]
+            # limbs that swing later keep their plan from their swing on: the offset
+            # fades out by their swing start; the others follow it to the stride end
+            horizon = swing_start if swing_start > grid[0] else grid[-1]
+            n_h = int(np.searchsorted(t, horizon, side="right"))
+            g = grid[grid <= horizon]
+            if len(g) < 3 or n_h < 2:
+                continue
+            span = max(g[-1] - g[0], REBASE_MIN_S)
+            x = np.clip((g - g[0]) / span, 0.0, 1.0)
+            w = 1.0 - (10 * x**3 - 15 * x**4 + 6 * x**5)
+            rows = slice(0, len(g))
+            p_b = planned.positions[rows] + w[:, None] * p_err
+            R_b = np.array([(Rotation.from_rotvec(wi * rot_err.as_rotvec())).as_matrix() for wi in w]) @ planned.rotations[rows]
+            contact = contacts[name]
+            cols = slice(6 * k, 6 * k + 6)
+            P = np.einsum("nji,nj->ni", R_b, contact.position - p_b)
+            R = np.einsum("nji,jk->nik", R_b, contact.rotation)
+            q_grid, ok, _ = self.planner.iks[name].solve_many(P, R, q_des[s, cols])
+            if not ok.all():
+                continue  # keep the planned targets; the monitor watches the grasp
+            if horizon < grid[-1]:  # end exactly on the planned targets at the swing start
+                q_grid[-1] = q_des[min(s + n_h - 1, n_steps - 1), cols]
+            spline = CubicSpline(g, q_grid, axis=0, bc_type="clamped")
+            th = t[:n_h]
+            new_q, new_qd, new_qdd = spline(th), spline(th, 1), spline(th, 2)
+            offset = q_des[s, cols] - new_q[0]
+            end = s + n_h
+            q_des[s:end, cols] = new_q + wb[:n_h, None] * offset
+            qd_des[s:end, cols] = new_qd + wbd[:n_h, None] * offset
+            qdd_des[s:end, cols] = new_qdd + wbdd[:n_h, None] * offset
 
     def _check_wrench(self, contacts, wrench_world: np.ndarray | None) -> None:
         """Eq. (1) for the current stance, in the world frame about the robot COM."""
