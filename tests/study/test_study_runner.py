@@ -159,12 +159,12 @@ def test_worker_exceptions_and_deaths_are_recorded(tmp_path: Path) -> None:
             assert r["failure_detail"] == "ValueError: boom on course 1"
             assert "raising_trial" in r["traceback"]
         elif r["course_seed"] == 2:
-            assert (r["success"], r["failure_reason"]) == (False, "error")
+            assert (r["success"], r["failure_reason"]) == (False, "worker_lost")
             assert "worker process died" in r["failure_detail"]
         else:
             expected = guarded_call(fake_trial, jobs[(r["condition"], r["course_seed"])])
             assert r == {**expected, "key": r["key"]}
-    assert summary.failure_reasons.get("error") == 4
+    assert summary.failure_reasons == {"error": 2, "worker_lost": 2}
 
 
 def test_local_executor_yields_every_job_once() -> None:

@@ -144,7 +144,9 @@ class LocalExecutor:
                 for future in done:
                     job = futures[future]
                     if _broke(future):
-                        yield job, error_result(job, "worker process died while running this trial")
+                        yield job, error_result(
+                            job, "worker process died while running this trial", reason="worker_lost"
+                        )
                     else:
                         yield job, _result(future, job)
         finally:

@@ -49,6 +49,7 @@ FAILURE_REASONS: tuple[str, ...] = (
     "self_collision",
     "diverged",
     "timeout",
+    "worker_lost",
     "error",
 )
 
@@ -80,14 +81,17 @@ def to_plain(value: Any) -> Any:
     raise TypeError(f"{type(value).__name__} is not a plain value")
 
 
-def error_result(job: Mapping[str, Any], message: str, tb: str | None = None) -> dict[str, Any]:
-    """The result recorded for a trial that raised or whose worker died."""
+def error_result(
+    job: Mapping[str, Any], message: str, tb: str | None = None, reason: str = "error"
+) -> dict[str, Any]:
+    """The result recorded for a trial that raised (``error``) or whose worker died
+    (``worker_lost``)."""
     result: dict[str, Any] = {
         "robot": job["robot_name"],
         "condition": job["condition"],
         "course_seed": int(job["course_seed"]),
         "success": False,
-        "failure_reason": "error",
+        "failure_reason": reason,
         "failure_detail": message[:_MAX_MESSAGE_CHARS],
         **{name: None for name in SCALAR_FIELDS},
         "params": to_plain(job.get("params")),
