@@ -7,20 +7,34 @@ Every user error (bad value, bad file, unknown name) is printed as one line,
 from __future__ import annotations
 
 import json
+import math
+import re
 import sys
 from pathlib import Path
 
 import click
 
 from microgait import __version__
-from microgait.errors import ConfigError, MicrogaitError
+from microgait.errors import ConfigError, KinematicsError, MicrogaitError
 
 #: Exit code of every input error.
 EXIT_USAGE = 2
+#: Longest error line printed [characters] (a field or value can quote a whole file).
+MAX_ERROR_CHARS = 1000
+#: A seed on the command line: ASCII digits only (no sign, underscore or other scripts).
+_SEED_TEXT = re.compile(r"[0-9]+")
+
+
+def _one_line(text: str) -> str:
+    """``text`` with every non-printable character (newline, NUL, U+2028, ...) escaped."""
+    return "".join(ch if ch.isprintable() else ascii(ch)[1:-1] for ch in text)
 
 
 def _fail(message: str) -> None:
-    click.echo(f"microgait: error: {message}", err=True)
+    line = _one_line(message)
+    if len(line) > MAX_ERROR_CHARS:
+        line = line[: MAX_ERROR_CHARS - 3] + "..."
+    click.echo(f"microgait: error: {line}", err=True)
     sys.exit(EXIT_USAGE)
 
 
@@ -45,8 +59,11 @@ class _OneLineErrors(click.Group):
 
 def _click_message(error: click.ClickException) -> str:
     message = error.format_message().replace("\n", " ")
-    if isinstance(error, click.MissingParameter):
-        return message
+    if isinstance(error, click.MissingParameter) and error.param is not None:
+        opts = getattr(error.param, "opts", None)
+        return f"{opts[0] if opts else error.param.name}: {message}"
+    if isinstance(error, (click.NoSuchOption, click.BadOptionUsage)):
+        return f"{error.option_name}: {message}"
     if isinstance(error, click.BadParameter) and error.param is not None:
         name = error.param.opts[0] if getattr(error.param, "opts", None) else error.param.name
         return f"{name}: {error.message}"
@@ -54,15 +71,24 @@ def _click_message(error: click.ClickException) -> str:
 
 
 def _seed(ctx: click.Context, param: click.Parameter, value: str | None) -> int | None:
+    from microgait.courses.handrails import MAX_SEED
+
     if value is None:
         return None
-    try:
-        seed = int(value, 10)
-    except ValueError:
-        raise click.BadParameter(f"must be a non-negative integer, got {value!r}") from None
-    if seed < 0:
-        raise click.BadParameter(f"must be a non-negative integer, got {value!r}")
-    return seed
+    text = value.strip()
+    if not _SEED_TEXT.fullmatch(text):
+        raise click.BadParameter(f"must be a non-negative integer, got {value!r:.60}")
+    if len(text.lstrip("0")) > len(str(MAX_SEED)) or int(text) > MAX_SEED:
+        raise click.BadParameter(f"must be at most {MAX_SEED}, got {value!r:.60}")
+    return int(text)
+
+
+def _positive_finite(
+    ctx: click.Context, param: click.Parameter, value: float | None
+) -> float | None:
+    if value is not None and not (math.isfinite(value) and value > 0):
+        raise click.BadParameter(f"must be a positive finite number, got {value}")
+    return value
 
 
 @click.group(cls=_OneLineErrors, context_settings={"help_option_names": ["-h", "--help"]})
@@ -102,9 +128,12 @@ def scene(robot_name: str, course_seed: int, base_height: float, out: Path) -> N
     from microgait.execution.scene import build_scene
     from microgait.robots import load_robot
 
-    if not base_height > 0:
-        raise ConfigError("--base-height", f"must be positive, got {base_height}")
-    world = build_scene(load_robot(robot_name), generate_course(course_seed), base_height)
+    if not (math.isfinite(base_height) and base_height > 0):
+        raise ConfigError("--base-height", f"must be positive and finite, got {base_height}")
+    try:
+        world = build_scene(load_robot(robot_name), generate_course(course_seed), base_height)
+    except KinematicsError as error:  # no start stance at this height (or for this robot)
+        raise ConfigError("--base-height", f"{error} at base height {base_height} m") from None
     try:
         out.write_text(world.spec.to_xml(), encoding="utf-8")
     except OSError as error:
@@ -164,7 +193,8 @@ def wrench(input_path: Path, as_json: bool) -> None:
 )
 @click.option(
     "--wall-budget",
-    type=click.FloatRange(min=0, min_open=True),
+    type=float,
+    callback=_positive_finite,
     default=None,
     help="Wall-time budget [s]; past it the trial ends as timeout.",
 )
@@ -207,16 +237,42 @@ def trial(
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path),
               help="Study directory (ledger trials.sqlite, report).")
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
-def study(config_path, quick, robots, conditions, courses, workers, out_dir, no_progress) -> None:
+@click.option("--executor", "executor_kind", type=click.Choice(["local", "dask"]), default="local",
+              show_default=True, help="Where trials run: a process pool here, or a Dask cluster (microgait[cluster]).")
+@click.option("--scheduler", default=None, metavar="ADDRESS",
+              help="Dask scheduler to use, tcp://HOST:PORT or tls://HOST:PORT (default: a local cluster on loopback).")
+@click.option("--tls-ca", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="CA certificate (PEM) of a tls:// scheduler.")
+@click.option("--tls-cert", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Client certificate (PEM) for a tls:// scheduler.")
+@click.option("--tls-key", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Client private key (PEM) for a tls:// scheduler.")
+def study(config_path, quick, robots, conditions, courses, workers, out_dir, no_progress,
+          executor_kind, scheduler, tls_ca, tls_cert, tls_key) -> None:
     """Run a design study (resumable: finished trials are skipped) and write its report."""
     from microgait.study.config import apply_overrides, default_study, load_study, quick_study
     from microgait.study.runner import run_study
 
     if config_path is not None and quick:
         raise ConfigError("--quick", "cannot be combined with --config")
+    if executor_kind == "local":
+        dask_only = {"--scheduler": scheduler, "--tls-ca": tls_ca, "--tls-cert": tls_cert, "--tls-key": tls_key}
+        for flag, value in dask_only.items():
+            if value is not None:
+                raise ConfigError(flag, "needs --executor dask")
+    elif scheduler is not None and workers is not None:
+        raise ConfigError("--workers", "sizes the local Dask cluster; a --scheduler has its own workers")
     definition = load_study(config_path) if config_path else (quick_study() if quick else default_study())
     definition = apply_overrides(definition, robots=robots, conditions=conditions, courses=courses, workers=workers)
-    summary = run_study(definition, out_dir, workers=workers, progress=not no_progress)
+    if executor_kind == "local":
+        summary = run_study(definition, out_dir, workers=workers, progress=not no_progress)
+    else:
+        from microgait.study.dask_executor import DaskExecutor, TLSFiles
+
+        tls = TLSFiles.from_options(tls_ca, tls_cert, tls_key)
+        local_workers = None if scheduler else definition.workers
+        with DaskExecutor(workers=local_workers, scheduler=scheduler, tls=tls) as executor:
+            summary = run_study(definition, out_dir, progress=not no_progress, executor=executor)
     click.echo(
         f"{summary.total} trials ({summary.skipped} already done, {summary.ran} run) in "
         f"{summary.wall_time_s:.0f} s: {summary.succeeded} succeeded, {summary.failed} failed "

@@ -129,8 +129,7 @@ def gait_from_dict(data: dict[str, Any], field_prefix: str = "gait") -> GaitPara
         return GaitParams.model_validate(data)
     except ValidationError as error:
         first = error.errors()[0]
-        loc = ".".join(str(p) for p in first["loc"] if not str(p).startswith("function-"))
-        loc = loc.split(".")[0] if loc else ""
+        loc = str(first["loc"][0]) if first["loc"] else ""  # the field (not a union member)
         message = "unknown parameter" if first["type"] == "extra_forbidden" else first["msg"]
         message = message.removeprefix("Value error, ")
         raise ConfigError(f"{field_prefix}.{loc}" if loc else field_prefix, message) from None

@@ -23,7 +23,15 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    Strict,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
 from microgait.errors import ConfigError
 
@@ -37,10 +45,27 @@ AXIS_VECTORS: dict[str, tuple[float, float, float]] = {
     "yaw": (0.0, 0.0, 1.0),
 }
 
-PositiveFloat = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
-NonNegFloat = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
-FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
-Vec3 = tuple[FiniteFloat, FiniteFloat, FiniteFloat]
+#: Shortest length, size or radius a spec may give [m]: with MIN_MASS_KG it keeps every
+#: body's inertia above MuJoCo's mjMINVAL (1e-15), below which the model does not compile.
+MIN_LENGTH_M = 1.0e-3
+#: Longest length, size, radius or mount offset a spec may give [m] (larger values overflow
+#: the inertia and kinematics computations).
+MAX_LENGTH_M = 100.0
+#: Lightest mass a spec may give to a body part [kg] (MuJoCo refuses massless moving bodies).
+MIN_MASS_KG = 1.0e-6
+#: Heaviest mass a spec may give to one part [kg]; also bounds linear densities [kg/m].
+MAX_MASS_KG = 1.0e6
+
+# Numbers are strict: a bool or a string ("0.5") is a wrong type, not a number.
+PositiveFloat = Annotated[float, Strict(), Field(gt=0.0, allow_inf_nan=False)]
+NonNegFloat = Annotated[float, Strict(), Field(ge=0.0, allow_inf_nan=False)]
+FiniteFloat = Annotated[float, Strict(), Field(allow_inf_nan=False)]
+Length = Annotated[float, Strict(), Field(ge=MIN_LENGTH_M, le=MAX_LENGTH_M, allow_inf_nan=False)]
+Offset = Annotated[float, Strict(), Field(ge=-MAX_LENGTH_M, le=MAX_LENGTH_M, allow_inf_nan=False)]
+Mass = Annotated[float, Strict(), Field(ge=MIN_MASS_KG, le=MAX_MASS_KG, allow_inf_nan=False)]
+NonNegMass = Annotated[float, Strict(), Field(ge=0.0, le=MAX_MASS_KG, allow_inf_nan=False)]
+LinearDensity = Mass
+Vec3 = tuple[Offset, Offset, Offset]
 
 
 class _Frozen(BaseModel):
@@ -50,9 +75,9 @@ class _Frozen(BaseModel):
 class BaseSpec(_Frozen):
     """The rigid base (a box)."""
 
-    size_m: tuple[PositiveFloat, PositiveFloat, PositiveFloat]
+    size_m: tuple[Length, Length, Length]
     """Box extent along base x (travel), y (left) and z (away from the rails) [m]."""
-    mass_kg: PositiveFloat
+    mass_kg: Mass
     """Mass of the base body alone [kg]."""
 
 
@@ -61,8 +86,9 @@ class JointSpec(_Frozen):
 
     axis: AxisName
     """Axis name in the joint's frame (roll = x, pitch = y, yaw = z)."""
-    mass_kg: NonNegFloat
-    """Actuator mass, a solid sphere centred on the joint [kg]."""
+    mass_kg: Mass
+    """Actuator mass, a solid sphere centred on the joint [kg] (> 0: some joint bodies
+    carry nothing else)."""
     torque_limit_nm: PositiveFloat
     """Peak actuator torque [N m]; enforced by the MuJoCo actuator."""
     velocity_limit_rad_s: PositiveFloat
@@ -73,7 +99,7 @@ class JointSpec(_Frozen):
     """Rotor inertia reflected to the joint [kg m^2] (stabilises the light wrist links)."""
     damping_nms: NonNegFloat = 0.0
     """Viscous joint damping [N m s/rad]."""
-    motor_radius_m: PositiveFloat = 0.04
+    motor_radius_m: Length = 0.04
     """Radius of the sphere that carries the actuator mass and inertia [m]."""
 
     @field_validator("range_deg")
@@ -89,17 +115,17 @@ class JointSpec(_Frozen):
 class GripperSpec(_Frozen):
     """Sphere end-effector with peripheral contact points and a bounded grasp."""
 
-    sphere_radius_m: PositiveFloat
+    sphere_radius_m: Length
     """Radius of the end-effector sphere [m]."""
-    sphere_mass_kg: PositiveFloat
+    sphere_mass_kg: Mass
     """Mass of the sphere [kg] (explicit, never MuJoCo's default density)."""
-    peripheral_count: Annotated[int, Field(ge=0, le=12)]
+    peripheral_count: Annotated[int, Strict(), Field(ge=0, le=12)]
     """Number of small contact spheres on a ring around the contact point."""
-    peripheral_radius_m: PositiveFloat
+    peripheral_radius_m: Length
     """Radius of each peripheral sphere [m]."""
-    peripheral_ring_radius_m: PositiveFloat
+    peripheral_ring_radius_m: Length
     """Distance of the peripheral spheres from the gripper axis [m]."""
-    peripheral_mass_kg: NonNegFloat
+    peripheral_mass_kg: NonNegMass
     """Mass of each peripheral sphere [kg]."""
     grasp_force_n: PositiveFloat
     """Maximum grasping (adhesion) force [N]."""
@@ -129,11 +155,11 @@ class LimbSpec(_Frozen):
     """Hip point (intersection of axes 1 and 2) in the base frame [m]."""
     mount_yaw_deg: FiniteFloat = 0.0
     """Rotation of the limb frame about base z [deg]."""
-    link_lengths_m: tuple[PositiveFloat, PositiveFloat, PositiveFloat]
+    link_lengths_m: tuple[Length, Length, Length]
     """Link 1 (hip -> knee), link 2 (knee -> wrist), link 3 (wrist -> end-effector) [m]."""
-    link_density_kg_m: PositiveFloat
+    link_density_kg_m: LinearDensity
     """Linear density of the links, modelled as thin uniform rods [kg/m]."""
-    link_radius_m: PositiveFloat = 0.03
+    link_radius_m: Length = 0.03
     """Visual/collision radius of the link capsules [m]."""
     joints: tuple[JointSpec, JointSpec, JointSpec, JointSpec, JointSpec, JointSpec]
     """Joints 1-6 in chain order."""
@@ -258,14 +284,26 @@ def load_robot_toml(path: str | Path) -> RobotSpec:
     """Load and validate a robot spec from a TOML file (safe parser: tomllib)."""
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise ConfigError("robot", f"file not found: {path}") from None
-    except (OSError, UnicodeDecodeError) as error:
+    except (OSError, UnicodeDecodeError, ValueError) as error:  # ValueError: a NUL in the path
         raise ConfigError("robot", f"cannot read {path}: {error}") from None
-    except tomllib.TOMLDecodeError as error:
-        raise ConfigError("robot", f"malformed TOML in {path}: {error}") from None
-    return robot_from_dict(data)
+    return robot_from_dict(parse_toml(text, path, "robot"))
+
+
+def parse_toml(text: str, path: Path, field: str) -> dict[str, Any]:
+    """Parse TOML text with the safe parser; every failure is a ConfigError naming ``field``.
+
+    Besides malformed TOML this covers integers beyond Python's digit limit (ValueError)
+    and arrays nested too deeply for the recursive parser (RecursionError).
+    """
+    try:
+        return tomllib.loads(text)
+    except ValueError as error:  # tomllib.TOMLDecodeError is a ValueError
+        raise ConfigError(field, f"malformed TOML in {path}: {error}") from None
+    except RecursionError:
+        raise ConfigError(field, f"malformed TOML in {path}: nested too deeply") from None
 
 
 def _join(prefix: str, name: str) -> str:

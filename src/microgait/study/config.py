@@ -25,17 +25,19 @@ from __future__ import annotations
 import json
 import math
 import re
-import tomllib
+from collections import Counter
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Annotated, Any
 
-from pydantic import BaseModel, ConfigDict, Field, StrictInt, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, Strict, StrictInt, ValidationError
 
+from microgait.courses.handrails import MAX_SEED
 from microgait.errors import ConfigError
 from microgait.planning.gait import CONDITIONS, GaitParams, gait_from_dict
 from microgait.robots.builtin import BUILTIN_ROBOTS, load_robot
+from microgait.robots.spec import parse_toml
 
 #: Name of the reference condition of the paired statistics.
 BASELINE = "baseline"
@@ -51,8 +53,11 @@ DEFAULT_TRAVERSAL_M = 10.0
 DEFAULT_WALL_TIME_BUDGET_S = 600.0
 DEFAULT_SIM_TIME_BUDGET_S = 400.0
 
-_CONDITION_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_-]*$")
-_COURSE_RANGE = re.compile(r"^\s*(\d+)\s*:\s*(\d+)\s*$")
+#: Most course seeds a study may hold (a larger study is a typo, e.g. "0:1000000000").
+MAX_COURSES = 100_000
+
+_CONDITION_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]*")  # fullmatch: no trailing newline
+_COURSE_RANGE = re.compile(r"\s*([0-9]+)\s*:\s*([0-9]+)\s*")  # fullmatch, ASCII digits
 _SECTIONS = ("study", "conditions")
 
 
@@ -154,17 +159,17 @@ class _StudySection(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     name: Annotated[str, Field(min_length=1, pattern=r"^[^\n\r]+$")] = "study"
-    seed: Annotated[StrictInt, Field(ge=0)] = 0
+    seed: Annotated[StrictInt, Field(ge=0, le=MAX_SEED)] = 0
     courses: str | list[StrictInt] = f"{PAPER_COURSES.start}:{PAPER_COURSES.stop}"
     robots: Annotated[list[str], Field(min_length=1)] = list(BUILTIN_ROBOTS)
     workers: Annotated[StrictInt, Field(ge=1)] | None = None
-    wall_time_budget_s: Annotated[float, Field(gt=0.0, allow_inf_nan=False)] = (
+    wall_time_budget_s: Annotated[float, Strict(), Field(gt=0.0, allow_inf_nan=False)] = (
         DEFAULT_WALL_TIME_BUDGET_S
     )
-    sim_time_budget_s: Annotated[float, Field(gt=0.0, allow_inf_nan=False)] = (
+    sim_time_budget_s: Annotated[float, Strict(), Field(gt=0.0, allow_inf_nan=False)] = (
         DEFAULT_SIM_TIME_BUDGET_S
     )
-    traversal_m: Annotated[float, Field(gt=0.0, le=10.0, allow_inf_nan=False)] = (
+    traversal_m: Annotated[float, Strict(), Field(gt=0.0, le=10.0, allow_inf_nan=False)] = (
         DEFAULT_TRAVERSAL_M
     )
 
@@ -199,14 +204,12 @@ def load_study(path: str | Path) -> StudyDefinition:
     """
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise ConfigError("study", f"file not found: {path}") from None
-    except (OSError, UnicodeDecodeError) as error:
+    except (OSError, UnicodeDecodeError, ValueError) as error:  # ValueError: a NUL in the path
         raise ConfigError("study", f"cannot read {path}: {error}") from None
-    except tomllib.TOMLDecodeError as error:
-        raise ConfigError("study", f"malformed TOML in {path}: {error}") from None
-    return study_from_dict(data, base_dir=path.parent)
+    return study_from_dict(parse_toml(text, path, "study"), base_dir=path.parent)
 
 
 def study_from_dict(data: Mapping[str, Any], base_dir: Path | None = None) -> StudyDefinition:
@@ -274,7 +277,7 @@ def apply_overrides(
                 )
         changes["conditions"] = tuple(c for c in study.conditions if c.name in wanted)
     if courses is not None:
-        if not isinstance(courses, str) or not _COURSE_RANGE.match(courses):
+        if not isinstance(courses, str) or not _COURSE_RANGE.fullmatch(courses):
             raise ConfigError("--courses", f"expected a range A:B of course seeds, got {courses!r}")
         changes["courses"] = _parse_courses(courses, "--courses")
     if workers is not None:
@@ -291,22 +294,32 @@ def parse_course_range(text: str, field_name: str = "--courses") -> tuple[int, .
 
 def _parse_courses(value: Any, field_name: str) -> tuple[int, ...]:
     if isinstance(value, str):
-        match = _COURSE_RANGE.match(value)
-        if not match:
+        match = _COURSE_RANGE.fullmatch(value)
+        if not match or any(len(g.lstrip("0")) > len(str(MAX_SEED)) for g in match.groups()):
             raise ConfigError(
                 field_name, f"expected a range 'A:B' or a list of seeds, got {value!r}"
             )
         start, stop = int(match.group(1)), int(match.group(2))
         if not start < stop:
             raise ConfigError(field_name, f"empty range {value!r} (need A < B)")
+        if stop - 1 > MAX_SEED:
+            raise ConfigError(field_name, f"course seeds must be at most {MAX_SEED}, got {value!r}")
+        if stop - start > MAX_COURSES:
+            raise ConfigError(
+                field_name, f"{stop - start} courses in {value!r} (at most {MAX_COURSES})"
+            )
         return tuple(range(start, stop))
     seeds = list(value)
     if not seeds:
         raise ConfigError(field_name, "at least one course seed is needed")
+    if len(seeds) > MAX_COURSES:
+        raise ConfigError(field_name, f"{len(seeds)} courses (at most {MAX_COURSES})")
     for i, seed in enumerate(seeds):
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
             raise ConfigError(f"{field_name}.{i}", f"must be a non-negative integer, got {seed!r}")
-    duplicates = sorted({s for s in seeds if seeds.count(s) > 1})
+        if seed > MAX_SEED:
+            raise ConfigError(f"{field_name}.{i}", f"must be at most {MAX_SEED}, got {seed}")
+    duplicates = sorted(s for s, n in Counter(seeds).items() if n > 1)  # O(n): 1e5 seeds
     if duplicates:
         raise ConfigError(field_name, f"duplicate course seeds {duplicates}")
     return tuple(seeds)
@@ -324,7 +337,10 @@ def _resolve_robots(
             path = Path(entry)
             if not path.is_absolute():
                 path = (base_dir or Path.cwd()) / path
-            ref = str(path.resolve())
+            try:
+                ref = str(path.resolve())
+            except (OSError, RuntimeError, ValueError) as error:  # a symlink loop, a NUL byte
+                raise ConfigError(where, f"cannot resolve robot file {entry!r}: {error}") from None
         try:
             spec = load_robot(ref)
         except ConfigError as error:
@@ -349,7 +365,7 @@ def _parse_conditions(raw: Any) -> tuple[Condition, ...]:
     if not tables:
         raise ConfigError("conditions", "at least one condition is needed")
     for name, changes in tables.items():
-        if not _CONDITION_NAME.match(name):
+        if not isinstance(name, str) or not _CONDITION_NAME.fullmatch(name):
             raise ConfigError(
                 f"conditions.{name}", "names use letters, digits, '-' and '_' (no spaces or dots)"
             )

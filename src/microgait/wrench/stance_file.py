@@ -13,7 +13,9 @@ Input schema (JSON object; only ``contacts`` is required)::
      "swing_directions": [[...]], "base_directions": [[...]]}   # U_s, U_b (force and torque)
 
 Every field is validated; a bad one raises :class:`~microgait.errors.ConfigError` naming it
-(``contacts.2.normal: must be a non-zero 3-vector``). Unknown keys are errors.
+(``contacts.2.normal: must be a non-zero 3-vector``). Unknown keys are errors. Every number
+is finite and within ``MAX_MAGNITUDE`` (1e6 in its unit), ``facets`` within [3, 64]: larger
+values make the analysis overflow or run for minutes.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from microgait.errors import ConfigError
-from microgait.wrench.contact import ContactModel
+from microgait.wrench.contact import MIN_CONE_FACETS, ContactModel
 from microgait.wrench.directions import fibonacci_sphere
 from microgait.wrench.feasible_set import FeasibleWrenchSet
 from microgait.wrench.score import (
@@ -57,28 +59,55 @@ CONTACT_KEYS = frozenset({"position", "normal"})
 WEIGHT_KEYS = ("a", "s", "b")
 _REPORT_DIRECTIONS = 3
 """Weakest directions listed in the text report."""
+MAX_CONE_FACETS = 64
+"""Most sides of the friction polygon (the analysis grows with it; 64 keeps 99.9 %)."""
+MAX_MAGNITUDE = 1.0e6
+"""Largest absolute value of any number of a stance, in its unit (m, N, N m, rad, -):
+beyond it the support functions and the score overflow to inf/NaN."""
+MIN_DIRECTION_NORM = 1.0e-9
+"""Shortest direction or normal vector that can be scaled to unit length."""
+
+
+def _finite(value: Any) -> float | None:
+    """``value`` as a float when it is a finite number within MAX_MAGNITUDE, else None."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return None
+    try:
+        number = float(value)  # an int beyond the float range raises OverflowError
+    except OverflowError:
+        return None
+    return number if math.isfinite(number) and abs(number) <= MAX_MAGNITUDE else None
+
+
+def _brief(value: Any) -> str:
+    """repr of ``value``, shortened when long (a 400-digit integer)."""
+    text = repr(value)
+    return text if len(text) <= 40 else f"{text[:20]}... ({len(text)} characters)"
 
 
 def _number(value: Any, field: str, *, positive: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ConfigError(field, f"must be a number, got {type(value).__name__}")
-    if not math.isfinite(value):
-        raise ConfigError(field, f"must be finite, got {value}")
-    if value < 0.0 or (positive and value == 0.0):
-        raise ConfigError(field, f"must be {'> 0' if positive else '>= 0'}, got {value}")
-    return float(value)
+    number = _finite(value)
+    if number is None:
+        raise ConfigError(
+            field, f"must be finite, of magnitude <= {MAX_MAGNITUDE:g}, got {_brief(value)}"
+        )
+    if number < 0.0 or (positive and number == 0.0):
+        raise ConfigError(field, f"must be {'> 0' if positive else '>= 0'}, got {value!r}")
+    return number
 
 
 def _vector(value: Any, field: str, size: int, *, nonzero: bool = False) -> list[float]:
     message = f"must be a {'non-zero ' if nonzero else ''}{size}-vector"
     if not isinstance(value, list) or len(value) != size:
         raise ConfigError(field, message)
-    for item in value:
-        if isinstance(item, bool) or not isinstance(item, (int, float)) or not math.isfinite(item):
-            raise ConfigError(field, f"{message} of finite numbers")
-    if nonzero and not any(value):
+    numbers = [_finite(item) for item in value]
+    if any(number is None for number in numbers):
+        raise ConfigError(field, f"{message} of finite numbers within +-{MAX_MAGNITUDE:g}")
+    if nonzero and math.hypot(*numbers) < MIN_DIRECTION_NORM:  # type: ignore[arg-type]
         raise ConfigError(field, message)
-    return [float(item) for item in value]
+    return numbers  # type: ignore[return-value]
 
 
 def _vector_list(value: Any, field: str) -> np.ndarray:
@@ -122,8 +151,15 @@ def _weights(value: Any) -> tuple[float, float, float]:
 def _model(data: dict[str, Any]) -> ContactModel:
     defaults = ContactModel()
     facets = data.get("facets", defaults.cone_facets)
-    if isinstance(facets, bool) or not isinstance(facets, int) or facets < 3:
-        raise ConfigError("facets", f"must be an integer >= 3, got {facets!r}")
+    if (
+        isinstance(facets, bool)
+        or not isinstance(facets, int)
+        or not MIN_CONE_FACETS <= facets <= MAX_CONE_FACETS
+    ):
+        raise ConfigError(
+            "facets",
+            f"must be an integer in [{MIN_CONE_FACETS}, {MAX_CONE_FACETS}], got {_brief(facets)}",
+        )
     push = _number(data.get("push_force", defaults.max_push_force_n), "push_force")
     grasp = _number(data.get("grasp_force", defaults.grasp_force_n), "grasp_force")
     if push == 0.0 and grasp == 0.0:
@@ -232,10 +268,16 @@ def load_stance_file(path: str | Path) -> dict[str, Any]:
         text = Path(path).read_text(encoding="utf-8")
     except OSError as exc:
         raise ConfigError(str(path), f"cannot read stance file ({exc.strerror or exc})") from exc
+    except UnicodeDecodeError as exc:
+        raise ConfigError(str(path), f"not UTF-8 text ({exc.reason} at byte {exc.start})") from None
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
         raise ConfigError(str(path), f"invalid JSON at line {exc.lineno}: {exc.msg}") from exc
+    except ValueError as exc:  # an integer literal beyond Python's digit limit
+        raise ConfigError(str(path), f"invalid JSON: {exc}") from None
+    except RecursionError:
+        raise ConfigError(str(path), "invalid JSON: nested too deeply") from None
     if not isinstance(data, dict):
         raise ConfigError(str(path), "a stance file must hold a JSON object")
     return data
