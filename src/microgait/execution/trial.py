@@ -10,6 +10,7 @@ re-grasp the limb's stance targets are re-solved against where its gripper actua
 
 from __future__ import annotations
 
+import logging
 import math
 import time
 from collections.abc import Callable
@@ -38,6 +39,14 @@ from microgait.planning.stride import (
 )
 from microgait.robots.spec import RobotSpec
 from microgait.wrench import ContactModel
+
+def _mujoco_warning(message: str) -> None:
+    """MuJoCo's warnings go to Python logging (not to stdout or MUJOCO_LOG.TXT in the
+    working directory); the trial detects bad states through data.warning itself."""
+    logging.getLogger("microgait.mujoco").debug("MuJoCo: %s", message.strip())
+
+
+mujoco.set_mju_user_warning(_mujoco_warning)
 
 #: Distance the base must advance along x for success [m].
 TRAVERSAL_M = 10.0
@@ -115,11 +124,11 @@ class TrialResult:
             "success": self.success,
             "failure_reason": self.failure_reason,
             "failure_detail": self.failure_detail,
-            "distance_m": self.distance_m,
-            "traversal_time_s": self.traversal_time_s,
+            "distance_m": clean(float(self.distance_m)),
+            "traversal_time_s": clean(float(self.traversal_time_s)),
             "strides": self.strides,
             "sim_steps": self.sim_steps,
-            "wall_time_s": self.wall_time_s,
+            "wall_time_s": clean(float(self.wall_time_s)),
             "min_wrench_margin_n": clean(self.min_wrench_margin_n),
             "params": self.params,
             "versions": self.versions,
@@ -145,6 +154,8 @@ class TrialOptions:
         progress: called with (distance_m, stride, sim_time_s) about 10 times per second.
         frame_callback: called with (model, data) at ``frame_rate_hz`` (video, viewer).
         record_every: keep a time series every N steps for plots (0: none).
+        ctrl_log: a list that receives a copy of ``data.ctrl`` after every step (for the
+            replay benchmark; None: nothing is logged).
     """
 
     wall_time_budget_s: float | None = None
@@ -155,6 +166,7 @@ class TrialOptions:
     frame_callback: Callable[[mujoco.MjModel, mujoco.MjData], None] | None = None
     frame_rate_hz: float = 30.0
     record_every: int = 0
+    ctrl_log: list | None = None
 
 
 class TrialRunner:
@@ -246,8 +258,9 @@ class TrialRunner:
                     and self.strides >= self.options.max_strides
                 ):
                     break
+                budget = self.options.wall_time_budget_s
                 try:
-                    plan = self.planner.plan(stance)
+                    plan = self.planner.plan(stance, wall0 + budget if budget is not None else None)
                 except PlanningFailure as failure:
                     raise _TrialEnd(failure.reason, failure.detail) from None
                 stance = self._execute(plan, stance, wall0)
@@ -322,6 +335,15 @@ class TrialRunner:
         step1, step2 = mujoco.mj_step1, mujoco.mj_step2
         correction, q_cmd = self.correction, self._q_cmd
         sens, tau_buf, qvel_buf, q_buf, free_buf = rec.sens, rec.tau, rec.qvel, rec.q, rec.free
+        ctrl_log = opts.ctrl_log
+        # MuJoCo counts bad states and controls; auto-reset is disabled, so any count ends
+        # the trial as diverged at the step it happens (live views of data.warning)
+        bad_qacc, bad_ctrl, bad_qvel, bad_qpos = (
+            data.warning[int(w)] for w in (
+                mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADCTRL,
+                mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQPOS,
+            )
+        )
         try:
             for s in range(n_steps):
                 while ev < len(events) and events[ev][0] <= s:
@@ -334,13 +356,19 @@ class TrialRunner:
                 step1(model, data)
                 controller.apply(data, q_cmd, qd_des[s], qdd_des[s])
                 step2(model, data)
+                self.steps += 1
+                if bad_qacc.number or bad_ctrl.number or bad_qvel.number or bad_qpos.number:
+                    raise _TrialEnd(
+                        "diverged", f"non-finite or huge state or control at t={data.time:.3f} s"
+                    )
                 sens[s] = data.sensordata
                 tau_buf[s] = data.actuator_force[motor]
                 qvel_buf[s] = data.qvel[qvel_l]
                 q_buf[s] = data.qpos[qpos_l]
                 free_buf[s] = self.swinging_free
                 rec.written = s + 1
-                self.steps += 1
+                if ctrl_log is not None:
+                    ctrl_log.append(data.ctrl.copy())
                 if (s + 1) % CHUNK_STEPS == 0 or s == n_steps - 1:
                     self._chunk(s + 1, contacts, wall0, frame_every, progress_every)
         finally:
@@ -355,9 +383,7 @@ class TrialRunner:
         lo = rec.checked
         rec.checked = n_done
         # divergence: MuJoCo's auto-reset is disabled; a bad state ends the trial
-        if data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number or not np.isfinite(
-            data.qacc
-        ).all():
+        if not np.isfinite(data.qacc).all():
             raise _TrialEnd("diverged", f"non-finite or huge acceleration at t={data.time:.3f} s")
         if opts.record_every and self.steps % opts.record_every < CHUNK_STEPS:
             wrench = rec.filtered_wrench(n_done - 1)
@@ -380,9 +406,9 @@ class TrialRunner:
                 opts.progress(self._distance(), self.strides, data.time)
             wall_budget, sim_budget = opts.wall_time_budget_s, opts.sim_time_budget_s
             if wall_budget is not None and time.perf_counter() - wall0 > wall_budget:
-                raise _TrialEnd("timeout", f"wall-time budget {wall_budget:.0f} s exceeded")
+                raise _TrialEnd("timeout", f"wall-time budget {wall_budget:g} s exceeded")
             if sim_budget is not None and data.time > sim_budget:
-                raise _TrialEnd("timeout", f"simulated-time budget {sim_budget:.0f} s exceeded")
+                raise _TrialEnd("timeout", f"simulated-time budget {sim_budget:g} s exceeded")
         if self._distance() >= self.options.traversal_m:
             raise _TrialEnd(None)
 

@@ -12,6 +12,7 @@ feasible plan is found or the candidates are exhausted.
 
 from __future__ import annotations
 
+import time
 from collections import Counter
 from dataclasses import dataclass, field
 
@@ -154,6 +155,7 @@ class StridePlanner:
         )
         self.orders = all_orders(self.limb_names)
         self.gripper_offset = robot.gripper.sphere_radius_m
+        self._deadline: float | None = None
 
     # -- targets -----------------------------------------------------------------------
     def _candidate_target_sets(
@@ -185,12 +187,19 @@ class StridePlanner:
         return out
 
     # -- plan --------------------------------------------------------------------------
-    def plan(self, stance: StanceState) -> StridePlan:
+    def plan(self, stance: StanceState, deadline: float | None = None) -> StridePlan:
         """Plan the next stride from ``stance``.
 
+        Args:
+            stance: where the stride starts.
+            deadline: ``time.perf_counter()`` value after which the search stops with a
+                ``timeout`` failure (the trial's wall budget), or None.
+
         Raises:
-            PlanningFailure: no feasible plan among the candidate modifications.
+            PlanningFailure: no feasible plan among the candidate modifications, or the
+                deadline passed (reason ``timeout``).
         """
+        self._deadline = deadline
         nominal = select_targets(
             self.course, self.robot, stance.contacts, self.gait.stride_length_m
         )
@@ -271,6 +280,8 @@ class StridePlanner:
             ranked = sorted(range(len(self.orders)), key=lambda i: -scores[i])
             orders = [self.orders[i] for i in ranked]
         for order in orders:
+            if self._deadline is not None and time.perf_counter() > self._deadline:
+                raise PlanningFailure("timeout", "wall-time budget exceeded while planning")
             schedule = build_schedule(order, lengths, gait, base_duration)
             base = base_for(schedule.stride_duration_s)
             swings = {}

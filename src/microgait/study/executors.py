@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import time
 from collections import deque
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -31,6 +32,9 @@ TrialFn = Callable[[Job], Result]
 #: Start method of worker processes: "spawn" starts clean interpreters (no inherited
 #: threads, locks or MuJoCo state) and behaves the same on Linux, macOS and Windows.
 DEFAULT_START_METHOD = "spawn"
+#: Time a trial may run past its own wall budget before the watchdog records it as a
+#: timeout and restarts the pool [s].
+DEFAULT_WATCHDOG_GRACE_S = 60.0
 
 
 @runtime_checkable
@@ -70,15 +74,29 @@ class LocalExecutor:
     re-run alone in a one-process pool, the one that dies again is recorded as an ``error``
     failure, and the others complete normally. Then the pool restarts for the rest.
 
+    A watchdog bounds every trial: a job with a ``wall_time_budget_s`` that has no result
+    ``watchdog_grace_s`` after its budget (a trial stuck in C code, or ignoring its budget)
+    is recorded as ``timeout``; the pool is killed and the other jobs in flight run again
+    from the start in a fresh pool (trials are deterministic, so nothing changes).
+
     Args:
         workers: worker processes (default ``os.cpu_count()``; never more than the jobs).
         start_method: multiprocessing start method (``spawn`` or ``forkserver``).
+        watchdog_grace_s: time past a job's wall budget before the watchdog fires [s].
     """
 
-    def __init__(self, workers: int | None = None, start_method: str = DEFAULT_START_METHOD):
+    def __init__(
+        self,
+        workers: int | None = None,
+        start_method: str = DEFAULT_START_METHOD,
+        watchdog_grace_s: float = DEFAULT_WATCHDOG_GRACE_S,
+    ):
         if workers is not None and (isinstance(workers, bool) or workers < 1):
             raise ValueError(f"workers must be a positive integer, got {workers!r}")
+        if not watchdog_grace_s >= 0:
+            raise ValueError(f"watchdog_grace_s must be >= 0, got {watchdog_grace_s!r}")
         self.workers = workers or os.cpu_count() or 1
+        self.watchdog_grace_s = float(watchdog_grace_s)
         self._context = multiprocessing.get_context(start_method)
 
     def submit_all(self, jobs: Sequence[Job], trial_fn: TrialFn) -> Iterator[tuple[Job, Result]]:
@@ -97,19 +115,57 @@ class LocalExecutor:
         """Run jobs from ``queue`` until it is empty or the pool breaks; return the suspects."""
         pool = self._pool(workers)
         in_flight: dict[Future[Result], Job] = {}
+        deadlines: dict[Future[Result], float] = {}
+        # start every worker and import the trial function's module before any watchdog
+        # clock runs, so interpreter start-up never counts against a trial's budget
+        warm = [pool.submit(_warm_up, trial_fn) for _ in range(workers)]
+        wait(warm)
+        if any(_broke(future) for future in warm):
+            pool.shutdown(wait=False, cancel_futures=True)
+            pool = self._pool(workers)
         clean = False
         try:
             while queue or in_flight:
                 while queue and len(in_flight) < workers:
                     job = queue.popleft()
                     try:
-                        in_flight[pool.submit(guarded_call, trial_fn, job)] = job
+                        future = pool.submit(guarded_call, trial_fn, job)
                     except BrokenProcessPool:
                         queue.appendleft(job)  # never started: not a suspect
                         return (yield from self._drain_broken(in_flight))
-                done, _ = wait(in_flight, return_when=FIRST_COMPLETED)
+                    in_flight[future] = job
+                    budget = job.get("wall_time_budget_s")
+                    if budget is not None:
+                        deadlines[future] = time.monotonic() + float(budget) + self.watchdog_grace_s
+                timeout = None
+                if deadlines:
+                    timeout = max(0.0, min(deadlines.values()) - time.monotonic())
+                done, _ = wait(in_flight, timeout=timeout, return_when=FIRST_COMPLETED)
+                if not done:  # the watchdog: some trial overran its budget and grace
+                    now = time.monotonic()
+                    for future, deadline in list(deadlines.items()):
+                        if deadline <= now and not future.done():
+                            job = in_flight.pop(future)
+                            del deadlines[future]
+                            budget = float(job["wall_time_budget_s"])
+                            yield job, error_result(
+                                job,
+                                f"no result {budget + self.watchdog_grace_s:g} s after the trial "
+                                f"started (wall budget {budget:g} s): the worker was stopped",
+                                reason="timeout",
+                            )
+                    for future, job in list(in_flight.items()):  # run again in a new pool
+                        if not future.done():
+                            queue.appendleft(job)
+                        else:
+                            yield job, _result(future, job)
+                    in_flight.clear()
+                    _kill_workers(pool)
+                    return []
                 if any(_broke(future) for future in done):
                     return (yield from self._drain_broken(in_flight))
+                for future in done:
+                    deadlines.pop(future, None)
                 for future in done:
                     job = in_flight.pop(future)
                     yield job, _result(future, job)
@@ -163,3 +219,17 @@ def _result(future: Future[Result], job: Job) -> Result:
     result) becomes a recorded failure."""
     error = future.exception()
     return future.result() if error is None else exception_result(job, error)
+
+
+def _warm_up(trial_fn: TrialFn) -> None:
+    """Runs on each new worker: unpickling ``trial_fn`` imports its module."""
+    del trial_fn
+
+
+def _kill_workers(pool: ProcessPoolExecutor) -> None:
+    """Stop every worker process of ``pool`` (a hung trial cannot be cancelled otherwise)."""
+    for process in list(getattr(pool, "_processes", {}).values()):
+        try:
+            process.kill()
+        except (OSError, AttributeError):
+            pass

@@ -1,0 +1,146 @@
+"""``microgait bench``: where a trial's time goes, measured side by side in one run.
+
+Figures (medians over repeats, with min/max):
+
+* ``bare_step_us`` — ``mj_step`` of the walking scene replaying a recorded trial's controls
+  (grippers attached, contacts as in the trial);
+* ``contact_free_step_us`` — the same replay with contacts disabled (the floor);
+* ``trial_step_us`` — a trial's wall time per simulated step (planning, IK, control,
+  monitor, metrics included); ``overhead_ratio`` = trial / bare, ``contact_ratio`` = bare /
+  contact-free;
+* ``plan_stride_ms`` — planning one stride (all layers, 24 opt orders scored);
+  ``score_orders_ms`` — the scoring of the 24 orders alone;
+* ``trials_per_core_hour`` — 10 m trials per core-hour at the measured trial speed;
+* ``parallel_efficiency`` — throughput of 2 worker processes over twice that of 1;
+* ``peak_rss_mb`` — peak resident memory of this process.
+"""
+
+from __future__ import annotations
+
+import os
+import resource
+import statistics
+import time
+from concurrent.futures import ProcessPoolExecutor
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from microgait.execution.trial import TrialOptions, TrialRunner, run_trial_job
+from microgait.planning.gait import condition_params
+from microgait.robots import load_robot
+
+#: Traversal of the benchmark trials [m] (two to three strides).
+BENCH_TRAVERSAL_M = 1.2
+
+
+def _stats(values: list[float]) -> dict[str, float]:
+    return {"median": statistics.median(values), "min": min(values), "max": max(values)}
+
+
+def _replay(model: mujoco.MjModel, home: np.ndarray, ctrl: np.ndarray, contacts: bool) -> float:
+    """Seconds per step of plain mj_step replaying ``ctrl`` (n, nu)."""
+    model = mujoco.MjModel.from_xml_string("<mujoco/>") if model is None else model
+    saved = int(model.opt.disableflags)
+    if not contacts:
+        model.opt.disableflags = saved | int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+    try:
+        data = mujoco.MjData(model)
+        data.qpos[:] = home
+        mujoco.mj_forward(model, data)
+        start = time.perf_counter()
+        for row in ctrl:
+            data.ctrl[:] = row
+            mujoco.mj_step(model, data)
+        return (time.perf_counter() - start) / len(ctrl)
+    finally:
+        model.opt.disableflags = saved
+
+
+def _job(robot: str, seed: int) -> dict[str, Any]:
+    spec = load_robot(robot)
+    return {
+        "robot_name": robot, "robot": spec.to_dict(), "condition": "baseline",
+        "params": condition_params("baseline").to_dict(), "course_seed": seed, "study_seed": 0,
+        "traversal_m": BENCH_TRAVERSAL_M,
+    }
+
+
+def _parallel_efficiency(robot: str, n_trials: int = 2) -> float:
+    jobs = [_job(robot, seed) for seed in range(n_trials)]
+    start = time.perf_counter()
+    with ProcessPoolExecutor(1) as pool:
+        list(pool.map(run_trial_job, jobs))
+    one = time.perf_counter() - start
+    start = time.perf_counter()
+    with ProcessPoolExecutor(2) as pool:
+        list(pool.map(run_trial_job, jobs))
+    two = time.perf_counter() - start
+    return one / (2.0 * two)
+
+
+def run_bench(robot: str = "ypp", repeats: int = 3, parallel: bool = True) -> dict[str, Any]:
+    """Measure every figure (see the module docstring)."""
+    gait = condition_params("baseline")
+    trial_us, bare_us, free_us, plan_ms, score_ms, steps_per_m = [], [], [], [], [], []
+    for r in range(repeats):
+        log: list[np.ndarray] = []
+        runner = TrialRunner(load_robot(robot), r, gait, "baseline",
+                             TrialOptions(traversal_m=BENCH_TRAVERSAL_M, ctrl_log=log))
+        home = runner.data.qpos.copy()
+        planner = runner.planner
+        scores_fn = planner.scorer.scores
+
+        def timed_scores(*args, _fn=scores_fn):
+            t = time.perf_counter()
+            out = _fn(*args)
+            score_ms.append((time.perf_counter() - t) * 1e3)
+            return out
+
+        planner.scorer.scores = timed_scores
+        plan_fn = planner.plan
+
+        def timed_plan(stance, deadline=None, _fn=plan_fn):
+            t = time.perf_counter()
+            out = _fn(stance, deadline)
+            plan_ms.append((time.perf_counter() - t) * 1e3)
+            return out
+
+        planner.plan = timed_plan
+        result = runner.run()
+        trial_us.append(result.wall_time_s / max(result.sim_steps, 1) * 1e6)
+        steps_per_m.append(result.sim_steps / max(result.distance_m, 1e-9))
+        ctrl = np.array(log)
+        bare_us.append(_replay(runner.model, home, ctrl, contacts=True) * 1e6)
+        free_us.append(_replay(runner.model, home, ctrl, contacts=False) * 1e6)
+    out: dict[str, Any] = {
+        "robot": robot,
+        "bare_step_us": _stats(bare_us),
+        "contact_free_step_us": _stats(free_us),
+        "trial_step_us": _stats(trial_us),
+        "overhead_ratio": _stats([t / b for t, b in zip(trial_us, bare_us)]),
+        "contact_ratio": _stats([b / f for b, f in zip(bare_us, free_us)]),
+        "plan_stride_ms": _stats(plan_ms),
+        "score_orders_ms": _stats(score_ms),
+        "trials_per_core_hour": _stats(
+            [3600.0 / (t * 1e-6 * s * 10.0) for t, s in zip(trial_us, steps_per_m)]
+        ),
+        "planning_share": _stats(
+            [sum(plan_ms) / 1e3 / (statistics.mean(trial_us) * 1e-6 * sum(steps_per_m) / len(steps_per_m) * BENCH_TRAVERSAL_M * repeats)]
+        ),
+    }
+    if parallel and (os.cpu_count() or 1) >= 2:
+        out["parallel_efficiency"] = _stats([_parallel_efficiency(robot)])
+    out["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    return out
+
+
+def format_bench(result: dict[str, Any]) -> str:
+    lines = [f"microgait bench ({result['robot']}, medians [min, max])"]
+    for key, value in result.items():
+        if isinstance(value, dict):
+            lines.append(f"  {key:<22} {value['median']:10.3f}   [{value['min']:.3f}, {value['max']:.3f}]")
+        elif isinstance(value, float):
+            lines.append(f"  {key:<22} {value:10.3f}")
+    return "\n".join(lines)
