@@ -56,6 +56,10 @@ REGRASP_BLEND_S = 0.2
 REBASE_MIN_S = 0.5
 #: Rate of the swing limbs' world-frame feedback (IK against the measured base pose) [steps].
 SWING_FEEDBACK_EVERY = 50
+#: Rate of that feedback in the normal approach and the grasp stage [steps].
+SWING_FEEDBACK_FINE = 10
+#: How far a gripper that has not touched yet keeps moving into the rail in sigma_5 [m].
+GRASP_SEARCH_M = 0.015
 #: Low-pass gain of that feedback per update (time constant ~ every / gain ms).
 SWING_FEEDBACK_GAIN = 0.5
 #: Steps per monitoring chunk: monitors, callbacks and budgets run once per chunk.
@@ -350,7 +354,7 @@ class TrialRunner:
                     _, kind, k = events[ev]
                     ev += 1
                     self._event(kind, k, plan, contacts, q_des, qd_des, qdd_des, s)
-                if s % SWING_FEEDBACK_EVERY == 0 and self.in_swing.any():
+                if s % SWING_FEEDBACK_FINE == 0 and self.in_swing.any():
                     self._swing_feedback(plan, q_des, s)
                 np.add(q_des[s], correction, out=q_cmd)
                 step1(model, data)
@@ -441,30 +445,43 @@ class TrialRunner:
     def _swing_feedback(self, plan: StridePlan, q_des: np.ndarray, s: int) -> None:
         """Track the planned world-frame gripper path from the measured base pose.
 
-        The base is not actuated: its pose drifts by millimetres from the plan as stance
-        grippers settle. The swing limbs re-solve their IK against the measured base pose
-        (the relative anchor pose a perception module would provide) and the low-passed
-        difference is added to their planned joint targets.
+        The base is not actuated: its pose drifts from the plan (by centimetres in long
+        two-contact phases). The swing limbs re-solve their IK against the measured base
+        pose (the relative anchor pose a perception module would provide) and the low-passed
+        difference is added to their planned joint targets: every SWING_FEEDBACK_EVERY steps
+        in the transit, every SWING_FEEDBACK_FINE steps at full gain in the approach and the
+        grasp. During the grasp stage a gripper that does not touch yet keeps moving along
+        the contact normal into the rail (a guarded approach, up to GRASP_SEARCH_M).
         """
         data, idx = self.data, self.index
         base_R = data.xmat[idx.base_body].reshape(3, 3)
         base_p = data.xpos[idx.base_body]
         t = s * self.dt
+        coarse = s % SWING_FEEDBACK_EVERY == 0
         for k in np.flatnonzero(self.in_swing):
             name = self.robot.limb_names[k]
-            start = plan.schedule.swing_window(name)[0]
-            sample = plan.swings[name].sample(np.array([t - start]))
+            swing = plan.swings[name]
+            local_t = t - plan.schedule.swing_window(name)[0]
+            stage = int(swing.stage_at(np.array([local_t]))[0])
+            fine = stage >= 4
+            if not (fine or coarse):
+                continue
+            sample = swing.sample(np.array([local_t]))
+            target = sample.positions[0]
+            if stage == 5 and data.sensordata[idx.touch_adr[k]] <= 0.0:
+                st = swing.stage_times
+                depth = GRASP_SEARCH_M * min(1.0, (local_t - st[4]) / max(st[5] - st[4], 1e-9))
+                target = target - sample.rotations[0][:, 2] * depth
             cols = slice(6 * k, 6 * k + 6)
             q_plan = q_des[s, cols]
             q, ok, _ = self.planner.iks[name].solve_many(
-                base_R.T @ (sample.positions[0] - base_p),
+                base_R.T @ (target - base_p),
                 base_R.T @ sample.rotations[0],
                 q_plan + self.correction[cols],
             )
             if ok[0]:
-                self.correction[cols] += SWING_FEEDBACK_GAIN * (
-                    (q[0] - q_plan) - self.correction[cols]
-                )
+                gain = 1.0 if fine else SWING_FEEDBACK_GAIN
+                self.correction[cols] += gain * ((q[0] - q_plan) - self.correction[cols])
 
     def _rebase(self, plan: StridePlan, contacts, q_des, qd_des, qdd_des, s) -> None:
         """Re-solve every stance limb's remaining targets after a re-grasp.
