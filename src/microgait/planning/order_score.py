@@ -41,6 +41,7 @@ class OrderScorer:
         self.model = ContactModel(
             friction_coefficient=robot.gripper.friction, grasp_force_n=robot.gripper.grasp_force_n
         )
+        self._swing_cache: dict[int, tuple] = {}
         self.params = ScoreParams(
             w_a=gait.score_w_a,
             w_s=gait.score_w_s,
@@ -51,11 +52,19 @@ class OrderScorer:
 
     # -- disturbance directions --------------------------------------------------------
     def _swing_directions(self, swing: SwingPlan, base_p: np.ndarray, base_R: np.ndarray):
-        t0, t1 = swing.stage_times[1], swing.stage_times[4]
-        t = np.linspace(t0, t1, SWING_DIRECTION_SAMPLES + 2)[1:-1]
-        samples = swing.sample(t)
-        force = -samples.accelerations  # reaction of the limb's acceleration on the body
-        torque = np.cross(samples.positions - base_p, force)
+        """Swing-induced force and torque directions of one swing, in the base frame."""
+        key = id(swing)
+        cached = self._swing_cache.get(key)
+        if cached is None or cached[0] is not swing:
+            t0, t1 = swing.stage_times[1], swing.stage_times[4]
+            t = np.linspace(t0, t1, SWING_DIRECTION_SAMPLES + 2)[1:-1]
+            samples = swing.sample(t)
+            # the reaction of the limb's acceleration on the body (the direction set does
+            # not depend on the swing's duration: time scaling only scales accelerations)
+            cached = (swing, samples.positions, -samples.accelerations)
+            self._swing_cache[key] = cached
+        _, positions, force = cached
+        torque = np.cross(positions - base_p, force)
         return force @ base_R, torque @ base_R  # rows expressed in the base frame
 
     def _base_directions(self, base) -> DisturbanceDirections:
@@ -136,6 +145,7 @@ class OrderScorer:
         base_duration_s: float,
     ) -> list[float]:
         """Duration-weighted contact configuration score of every order."""
+        self._swing_cache.clear()
         gait = self.gait
         nominal_swings = {}
         for name in self.names:
