@@ -40,6 +40,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation, Slerp
 
 from microgait.errors import ConfigError
+from microgait.planning._validation import as_position, as_rotation, as_times
 
 FloatArray = NDArray[np.float64]
 
@@ -48,44 +49,6 @@ MAX_BLEND_FRACTION = 0.5
 
 SMOOTHSTEP_PEAK_SLOPE = 1.5
 """Peak of d/dx (3x² − 2x³) = 6x(1 − x) on [0, 1], at x = 1/2 [-]: s̈_max = 1.5 v_c / T_b."""
-
-_ROTATION_TOLERANCE = 1e-6
-"""Largest entry of |RᵀR − I| accepted for an input rotation matrix [-]."""
-
-
-def _as_times(t: ArrayLike) -> FloatArray:
-    """Times as a 1-D float array (a scalar becomes one sample)."""
-    times = np.atleast_1d(np.asarray(t, dtype=np.float64))
-    if times.ndim != 1:
-        raise ConfigError("t", f"must be a scalar or a 1-D array of times, got {times.shape}")
-    return times
-
-
-def _as_position(value: ArrayLike, name: str) -> FloatArray:
-    """A finite (3,) position [m], read-only."""
-    array = np.array(value, dtype=np.float64)
-    if array.shape != (3,):
-        raise ConfigError(name, f"must have shape (3,), got {array.shape}")
-    if not np.all(np.isfinite(array)):
-        raise ConfigError(name, "must be finite")
-    array.setflags(write=False)
-    return array
-
-
-def _as_rotation(value: ArrayLike, name: str) -> FloatArray:
-    """A proper (3, 3) rotation matrix, read-only."""
-    array = np.array(value, dtype=np.float64)
-    if array.shape != (3, 3):
-        raise ConfigError(name, f"must have shape (3, 3), got {array.shape}")
-    if not np.all(np.isfinite(array)):
-        raise ConfigError(name, "must be finite")
-    if np.max(np.abs(array.T @ array - np.eye(3))) > _ROTATION_TOLERANCE:
-        raise ConfigError(name, "must be orthonormal")
-    if np.linalg.det(array) <= 0.0:
-        raise ConfigError(name, "must be a proper rotation (det = +1)")
-    array.setflags(write=False)
-    return array
-
 
 def _check_blend_fraction(blend_fraction: float) -> float:
     value = float(blend_fraction)
@@ -170,7 +133,7 @@ class TrapezoidProfile:
             s (n,) [-], ṡ (n,) [1/s], s̈ (n,) [1/s²].
         """
         duration = self.duration_s
-        times = np.clip(_as_times(t), 0.0, duration)
+        times = np.clip(as_times(t), 0.0, duration)
         mirrored = times > 0.5 * duration
         # Time from the nearer end of the stride, in [0, T/2]; the second half mirrors it.
         tau = np.where(mirrored, duration - times, times)
@@ -250,10 +213,10 @@ class BaseTrajectory:
     _rotvec_world: FloatArray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        p0 = _as_position(self.p0, "p0")
-        p1 = _as_position(self.p1, "p1")
-        R0 = _as_rotation(self.R0, "R0")
-        R1 = _as_rotation(self.R1, "R1")
+        p0 = as_position(self.p0, "p0")
+        p1 = as_position(self.p1, "p1")
+        R0 = as_rotation(self.R0, "R0")
+        R1 = as_rotation(self.R1, "R1")
         profile = TrapezoidProfile(self.duration_s, self.blend_fraction)
         rotations = Rotation.from_matrix(np.stack([R0, R1]))
         # Slerp is R0 exp(s [v]x) with v = log(R0^T R1) (body frame); in the world frame the

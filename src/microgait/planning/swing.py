@@ -46,6 +46,7 @@ from scipy.optimize import minimize_scalar
 from scipy.spatial.transform import Rotation, Slerp
 
 from microgait.errors import ConfigError
+from microgait.planning._validation import as_position, as_rotation, as_times
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -73,44 +74,6 @@ _ZERO_LENGTH_M = 1e-12
 """Transit lengths below this are treated as zero [m]."""
 _ZERO_ANGLE_RAD = 1e-9
 """Rotations between the grasp frames below this are treated as none [rad]."""
-_ROTATION_TOLERANCE = 1e-6
-"""Largest entry of |RᵀR − I| accepted for an input rotation matrix [-]."""
-
-
-def _as_times(t: ArrayLike) -> FloatArray:
-    """Times as a 1-D float array (a scalar becomes one sample)."""
-    times = np.atleast_1d(np.asarray(t, dtype=np.float64))
-    if times.ndim != 1:
-        raise ConfigError("t", f"must be a scalar or a 1-D array of times, got {times.shape}")
-    return times
-
-
-def _as_position(value: ArrayLike, name: str) -> FloatArray:
-    """A finite (3,) position [m], read-only."""
-    array = np.array(value, dtype=np.float64)
-    if array.shape != (3,):
-        raise ConfigError(name, f"must have shape (3,), got {array.shape}")
-    if not np.all(np.isfinite(array)):
-        raise ConfigError(name, "must be finite")
-    array.setflags(write=False)
-    return array
-
-
-def _as_rotation(value: ArrayLike, name: str) -> FloatArray:
-    """A proper (3, 3) rotation matrix, read-only."""
-    array = np.array(value, dtype=np.float64)
-    if array.shape != (3, 3):
-        raise ConfigError(name, f"must have shape (3, 3), got {array.shape}")
-    if not np.all(np.isfinite(array)):
-        raise ConfigError(name, "must be finite")
-    if np.max(np.abs(array.T @ array - np.eye(3))) > _ROTATION_TOLERANCE:
-        raise ConfigError(name, "must be orthonormal")
-    if np.linalg.det(array) <= 0.0:
-        raise ConfigError(name, "must be a proper rotation (det = +1)")
-    array.setflags(write=False)
-    return array
-
-
 def _as_length(value: float, name: str, *, positive: bool) -> float:
     number = float(value)
     ok = number > 0.0 if positive else number >= 0.0
@@ -247,10 +210,10 @@ def swing_path_length(
     Raises:
         ConfigError: bad shapes, improper rotations, out-of-range lengths.
     """
-    p_s = _as_position(p_start, "p_start")
-    p_t = _as_position(p_target, "p_target")
-    R_s = _as_rotation(R_start, "R_start")
-    R_t = _as_rotation(R_target, "R_target")
+    p_s = as_position(p_start, "p_start")
+    p_t = as_position(p_target, "p_target")
+    R_s = as_rotation(R_start, "R_start")
+    R_t = as_rotation(R_target, "R_target")
     clearance = _as_length(clearance_m, "clearance_m", positive=True)
     lift = _as_length(lift_m, "lift_m", positive=False)
     preload = _as_length(preload_m, "preload_m", positive=False)
@@ -322,10 +285,10 @@ class SwingPlan:
     _transit: _TransitCurve = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        p_s = _as_position(self.p_start, "p_start")
-        p_t = _as_position(self.p_target, "p_target")
-        R_s = _as_rotation(self.R_start, "R_start")
-        R_t = _as_rotation(self.R_target, "R_target")
+        p_s = as_position(self.p_start, "p_start")
+        p_t = as_position(self.p_target, "p_target")
+        R_s = as_rotation(self.R_start, "R_start")
+        R_t = as_rotation(self.R_target, "R_target")
         clearance = _as_length(self.clearance_m, "clearance_m", positive=True)
         lift = _as_length(self.lift_m, "lift_m", positive=False)
         preload = _as_length(self.preload_m, "preload_m", positive=False)
@@ -443,7 +406,7 @@ class SwingPlan:
             (n,) stage indices. A boundary time belongs to the stage that starts there
             (``T_swing`` to σ5); zero-duration stages are skipped.
         """
-        times = _as_times(t)
+        times = as_times(t)
         inner = self.stage_times[1:N_STAGES]
         return np.searchsorted(inner, times, side="right").astype(np.int64) + 1
 
@@ -457,7 +420,7 @@ class SwingPlan:
         Returns:
             :class:`SwingSamples` with a leading axis of n samples.
         """
-        times = np.clip(_as_times(t), 0.0, self.swing_duration_s)
+        times = np.clip(as_times(t), 0.0, self.swing_duration_s)
         n = times.shape[0]
         stage = self.stage_at(times)
         durations = self.stage_durations[stage - 1]

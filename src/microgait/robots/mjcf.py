@@ -79,7 +79,6 @@ def add_defaults(spec: mujoco.MjSpec) -> None:
 def _add_limb(spec: mujoco.MjSpec, base: mujoco.MjsBody, robot: RobotSpec, limb: LimbSpec) -> None:
     L1, L2, L3 = limb.link_lengths_m
     rho = limb.link_density_kg_m
-    g = robot.gripper
     j = limb.joints
     down = np.array([0.0, 0.0, -1.0])
     # (body offset from parent along -z, parts of the body) for joints 1..6.

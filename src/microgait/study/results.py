@@ -14,22 +14,7 @@ from typing import Any
 
 import numpy as np
 
-#: Per-trial metrics ("Evaluation Metrics"), in the column order of every table.
-METRIC_NAMES: tuple[str, ...] = (
-    "contact_score",
-    "wb_force_rms",
-    "wb_force_peak",
-    "wb_torque_rms",
-    "wb_torque_peak",
-    "swing_force_rms",
-    "swing_force_peak",
-    "swing_torque_rms",
-    "swing_torque_peak",
-    "mechanical_work",
-    "joint_torque_rms",
-    "joint_velocity_rms",
-    "traversal_time",
-)
+from microgait.metrics.accumulators import METRIC_NAMES
 
 #: Scalar fields of a result and their SQL column types.
 SCALAR_FIELDS: dict[str, str] = {
