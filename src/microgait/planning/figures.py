@@ -47,7 +47,6 @@ def plot_stride(plan: StridePlan, course: Course, path: str | Path, title: str =
 
     t = np.linspace(0.0, plan.duration_s, 400)
     base = plan.base.sample(t)
-    xs = [a.position for a in course.anchors]
     x_lo = min(b[0] for b in base.positions) - 1.0
     x_hi = max(b[0] for b in base.positions) + 1.3
     near = [a for a in course.anchors if x_lo <= a.position[0] <= x_hi]
@@ -70,7 +69,6 @@ def plot_stride(plan: StridePlan, course: Course, path: str | Path, title: str =
             ax.set_aspect("equal", adjustable="datalim")
             ax.legend(fontsize=7, loc="center right")
         ax.grid(alpha=0.3)
-    _ = xs
     if title:
         fig.suptitle(title)
     path = Path(path)

@@ -120,8 +120,6 @@ _BRANCH_PASSES = 2
 #: Iterations of the lift search and samples of the swing it checks.
 _LIFT_ITERATIONS = 10
 _CLEARANCE_SAMPLES = 160
-#: Transit phase range in which intermediate rails are cleared by the lift [-].
-_TRANSIT_U_MIN = 0.05
 #: Largest transit lift the planner may use to clear handrails [m].
 MAX_TRANSIT_LIFT_M = 0.35
 
