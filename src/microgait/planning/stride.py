@@ -32,7 +32,7 @@ from microgait.planning.coordination import (
 from microgait.planning.gait import GaitParams
 from microgait.planning.order_score import OrderScorer
 from microgait.planning.stride_goal import base_pose_from_contacts, grasp_rotation
-from microgait.planning.swing import SwingPlan, plan_swing, swing_path_length
+from microgait.planning.swing import SwingPlan, plan_swing, swing_path_length, swing_path_points
 from microgait.robots.spec import RobotSpec
 
 
@@ -359,17 +359,12 @@ class StridePlanner:
         half = np.array(self.course.rail_half_size_m)
         clearance = -np.inf
         for _ in range(_LIFT_ITERATIONS):
-            swing = plan_swing(
-                contact.position, contact.rotation, p_t, R_t, clearance_m=gait.swing_clearance_m,
-                lift_m=lift, preload_m=gait.approach_preload_m, release_time_s=gait.release_time_s,
-                grasp_time_s=gait.grasp_time_s,
-                swing_duration_s=gait.release_time_s + gait.grasp_time_s + 1.0,
+            points, stage, u_of = swing_path_points(
+                contact.position, contact.rotation, p_t, R_t, gait.swing_clearance_m, lift,
+                gait.approach_preload_m, _CLEARANCE_SAMPLES,
             )
-            t = np.linspace(swing.stage_times[1], swing.stage_times[4], _CLEARANCE_SAMPLES)
-            points = swing.sample(t).positions
             local = np.einsum("rji,rnj->rni", rotations, points[None] - centres[:, None])
             gaps = point_box_distances(local, half) - self.gripper_offset  # (rails, samples)
-            stage = swing.stage_at(t)
             gaps[np.ix_(is_start, stage <= 2)] = np.inf
             gaps[np.ix_(is_target, stage >= 4)] = np.inf
             worst = np.unravel_index(int(np.argmin(gaps)), gaps.shape)
@@ -378,9 +373,11 @@ class StridePlanner:
                 return lift, clearance
             if stage[worst[1]] != 3 or lift >= MAX_TRANSIT_LIFT_M:
                 break
-            t3 = swing.stage_times[2:4]
-            u = float(np.clip((t[worst[1]] - t3[0]) / max(t3[1] - t3[0], 1e-9), 0.05, 0.95))
-            lift = min(MAX_TRANSIT_LIFT_M, lift + (RAIL_CLEARANCE_M - clearance) / (4 * u * (1 - u)) + 0.005)
+            u = float(np.clip(u_of[worst[1]], 0.05, 0.95))
+            lift = min(
+                MAX_TRANSIT_LIFT_M,
+                lift + (RAIL_CLEARANCE_M - clearance) / (4 * u * (1 - u)) + 0.005,
+            )
         return lift, clearance
 
     # -- low level ---------------------------------------------------------------------

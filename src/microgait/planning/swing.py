@@ -184,6 +184,43 @@ class _TransitCurve:
         return max(float(values[best]), -float(refined.fun))
 
 
+def swing_path_points(
+    p_start: ArrayLike,
+    R_start: ArrayLike,
+    p_target: ArrayLike,
+    R_target: ArrayLike,
+    clearance_m: float,
+    lift_m: float,
+    preload_m: float = 0.0,
+    samples: int = 160,
+) -> tuple[FloatArray, IntArray, FloatArray]:
+    """Geometry of σ2–σ4 without timing, for clearance checks.
+
+    Returns:
+        points (m, 3) along the retreat, the transit and the approach [m], the stage of
+        each point (2, 3 or 4) and the transit parameter u of each point (NaN outside σ3).
+    """
+    p_s = as_position(p_start, "p_start")
+    p_t = as_position(p_target, "p_target")
+    R_s = as_rotation(R_start, "R_start")
+    R_t = as_rotation(R_target, "R_target")
+    n_line = max(2, samples // 8)
+    n_transit = max(2, samples - 2 * n_line)
+    a = np.linspace(0.0, 1.0, n_line)[:, None]
+    retreat = p_s + a * (clearance_m * R_s[:, 2])
+    curve = _TransitCurve(p_s, R_s, p_t, R_t, clearance_m, lift_m)
+    u = np.linspace(0.0, 1.0, n_transit)
+    transit = curve.evaluate(u)[0]
+    start = p_t + clearance_m * R_t[:, 2]
+    approach = start + a * (-(clearance_m + preload_m) * R_t[:, 2])
+    points = np.vstack([retreat, transit, approach])
+    stage = np.concatenate(
+        [np.full(n_line, RETREAT), np.full(n_transit, TRANSIT), np.full(n_line, APPROACH)]
+    )
+    u_all = np.concatenate([np.full(n_line, np.nan), u, np.full(n_line, np.nan)])
+    return points, stage, u_all
+
+
 def swing_path_length(
     p_start: ArrayLike,
     R_start: ArrayLike,
