@@ -98,12 +98,14 @@ class StridePlan:
 def select_targets(
     course: Course, robot: RobotSpec, contacts: dict[str, LimbContact], stride_length_m: float
 ) -> dict[str, Anchor]:
-    """Nominal next anchor of every limb: on its side, ahead of its current anchor, the
-    one nearest to the current anchor's x plus the stride length."""
+    """Nominal next anchor of every limb: on its side, ahead of its current anchor and not
+    held by another limb, the one nearest to the current anchor's x plus the stride length."""
     targets = {}
+    held = {c.anchor.id for c in contacts.values()}
     for limb in robot.limbs:
         current = contacts[limb.name].anchor
-        ahead = [a for a in course.side(limb.side) if a.pair > current.pair]
+        # an anchor another limb is holding is not a suitable target
+        ahead = [a for a in course.side(limb.side) if a.pair > current.pair and a.id not in held]
         if not ahead:
             raise PlanningFailure("planning", f"limb {limb.name}: no anchor ahead (end of course)")
         goal_x = current.position[0] + stride_length_m
@@ -178,8 +180,11 @@ class StridePlanner:
                 pair = base_pair + delta
                 if pair <= current or pair >= self.course.n_pairs:
                     continue
+                anchor = self.course.anchor(pair, side)
+                if any(c.anchor.id == anchor.id for c in contacts.values()):
+                    continue  # held by another limb
                 targets = dict(nominal)
-                targets[limb_name] = self.course.anchor(pair, side)
+                targets[limb_name] = anchor
                 if _valid_assignment(self.robot, targets):
                     out.append((targets, f"{limb_name}: anchor pair {base_pair} -> {pair}"))
         return out
