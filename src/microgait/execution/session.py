@@ -43,7 +43,7 @@ class _VideoWriter:
             fps=VIDEO_FPS,
             codec="libx264",
             macro_block_size=16,
-            output_params=["-pix_fmt", "yuv420p"],
+            pix_fmt_out="yuv420p",
         )
         self.writer.send(None)
         self.camera = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, "follow")
