@@ -176,7 +176,7 @@ def plot_trial(runner: Any, result: Any, path: str | Path) -> Path:
 
     # (b) Hildebrand strip of the grasps
     row_height = 0.7
-    for row, name in enumerate(limbs):
+    for row in range(len(limbs)):
         bars = stance_intervals(t, series[:, COL_STANCE + row])
         y = len(limbs) - 1 - row
         ax_c.broken_barh(bars, (y - row_height / 2, row_height), facecolors=STANCE_COLOUR)
