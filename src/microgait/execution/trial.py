@@ -65,16 +65,6 @@ SWING_FEEDBACK_GAIN = 0.5
 #: Steps per monitoring chunk: monitors, callbacks and budgets run once per chunk.
 CHUNK_STEPS = 10
 
-FAILURE_REASONS = (
-    "planning",
-    "grasp_lost",
-    "wrench_infeasible",
-    "self_collision",
-    "diverged",
-    "timeout",
-)
-
-
 def versions() -> dict[str, str]:
     """Versions stored with every result."""
     return {"microgait": __version__, "mujoco": mujoco.__version__, "numpy": np.__version__}

@@ -283,13 +283,17 @@ def robot_from_dict(data: dict[str, Any], prefix: str = "") -> RobotSpec:
 def load_robot_toml(path: str | Path) -> RobotSpec:
     """Load and validate a robot spec from a TOML file (safe parser: tomllib)."""
     path = Path(path)
+    return robot_from_dict(parse_toml(read_config_text(path, "robot"), path, "robot"))
+
+
+def read_config_text(path: Path, field: str) -> str:
+    """A user's config file as text; every failure is a ConfigError naming ``field``."""
     try:
-        text = path.read_text(encoding="utf-8")
+        return path.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise ConfigError("robot", f"file not found: {path}") from None
+        raise ConfigError(field, f"file not found: {path}") from None
     except (OSError, UnicodeDecodeError, ValueError) as error:  # ValueError: a NUL in the path
-        raise ConfigError("robot", f"cannot read {path}: {error}") from None
-    return robot_from_dict(parse_toml(text, path, "robot"))
+        raise ConfigError(field, f"cannot read {path}: {error}") from None
 
 
 def parse_toml(text: str, path: Path, field: str) -> dict[str, Any]:

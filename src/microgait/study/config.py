@@ -37,7 +37,7 @@ from microgait.courses.handrails import MAX_SEED
 from microgait.errors import ConfigError
 from microgait.planning.gait import CONDITIONS, GaitParams, gait_from_dict
 from microgait.robots.builtin import BUILTIN_ROBOTS, load_robot
-from microgait.robots.spec import parse_toml
+from microgait.robots.spec import parse_toml, read_config_text
 
 #: Name of the reference condition of the paired statistics.
 BASELINE = "baseline"
@@ -203,12 +203,7 @@ def load_study(path: str | Path) -> StudyDefinition:
             (e.g. ``conditions.speed-slow.max_base_speed_m_s: Input should be greater than 0``).
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ConfigError("study", f"file not found: {path}") from None
-    except (OSError, UnicodeDecodeError, ValueError) as error:  # ValueError: a NUL in the path
-        raise ConfigError("study", f"cannot read {path}: {error}") from None
+    text = read_config_text(path, "study")
     return study_from_dict(parse_toml(text, path, "study"), base_dir=path.parent)
 
 
