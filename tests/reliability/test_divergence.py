@@ -22,7 +22,8 @@ import pytest
 from reliability_support import BAD_COURSE, FIGURES, INJECT_AT_S, diverging_trial, nan_injector
 
 from microgait.control.computed_torque import ComputedTorqueController
-from microgait.execution.trial import FAILURE_REASONS, TrialOptions, TrialRunner, run_trial
+from microgait.execution.trial import TrialOptions, TrialRunner, run_trial
+from microgait.study.results import FAILURE_REASONS
 from microgait.planning.gait import condition_params
 from microgait.robots import load_robot
 from microgait.study.config import study_from_dict
