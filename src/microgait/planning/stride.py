@@ -305,13 +305,10 @@ class StridePlanner:
                     swing_duration_s=end - start,
                 )
             problem = self._key_stage_problem(stance, schedule, base, swings, target_poses)
-            if problem is not None:
-                kind, limb, text = problem
-                failures[kind] += 1
-                failing_limbs[limb] += 1
-                details.append(f"order {'-'.join(order)}: {text}")
-                continue
-            times, q, problem = self._whole_body_ik(stance, schedule, base, swings, target_poses)
+            if problem is None:
+                times, q, problem = self._whole_body_ik(
+                    stance, schedule, base, swings, target_poses
+                )
             if problem is not None:
                 kind, limb, text = problem
                 failures[kind] += 1
