@@ -3,6 +3,13 @@
 Only the driver process writes. Each finished trial is one transaction (``INSERT OR
 IGNORE`` on the primary key), in WAL mode with full synchronisation: a killed run leaves
 every committed trial and no partial row, and recording a key twice keeps the first row.
+
+Schema versions (``PRAGMA user_version``): 1 had no stability columns; 2 adds
+``DERIVED_COLUMNS`` (plan modifications, wrench margin, threshold, time outside the set).
+Opening a version-1 ledger for writing migrates it in one transaction (``ALTER TABLE ADD
+COLUMN``, the new columns filled from each row's ``result_json``, NULL where the result
+lacks them). Opened read-only (the report), a version-1 ledger is read as it is and the
+new columns are derived from ``result_json`` on the fly: a finished study stays readable.
 """
 
 from __future__ import annotations
@@ -15,12 +22,19 @@ from pathlib import Path
 from typing import Any, Self
 
 from microgait.errors import ConfigError
-from microgait.study.results import METRIC_NAMES, SCALAR_FIELDS
+from microgait.study.results import (
+    DERIVED_COLUMNS,
+    METRIC_NAMES,
+    SCALAR_FIELDS,
+    derived_columns,
+)
 
 #: File name of the ledger inside a study directory.
 LEDGER_FILE = "trials.sqlite"
 #: Schema version (``PRAGMA user_version``).
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+#: Older schema versions this code reads (read-only) and migrates (when writing).
+READABLE_VERSIONS = (1, SCHEMA_VERSION)
 #: How long a statement waits for a lock held by a reader [s].
 _BUSY_TIMEOUT_S = 30.0
 
@@ -35,6 +49,7 @@ COLUMNS: dict[str, str] = {
     "failure_reason": "TEXT",
     "failure_detail": "TEXT",
     **SCALAR_FIELDS,
+    **DERIVED_COLUMNS,
     **{name: "REAL" for name in METRIC_NAMES},
     "result_json": "TEXT NOT NULL",
     "created_at": "TEXT NOT NULL",
@@ -54,7 +69,14 @@ _INSERT = (
 
 
 def ledger_path(out_dir: str | Path) -> Path:
+    """The ledger file of a study directory."""
     return Path(out_dir) / LEDGER_FILE
+
+
+def _backfill(key: str, result_json: str, columns: list[str]) -> list[Any]:
+    """UPDATE parameters of one migrated row: its derived ``columns``, then its key."""
+    values = derived_columns(json.loads(result_json))
+    return [values[c] for c in columns] + [key]
 
 
 class Ledger:
@@ -70,30 +92,66 @@ class Ledger:
 
     def __init__(self, path: str | Path, *, readonly: bool = False) -> None:
         self.path = Path(path)
+        opened: sqlite3.Connection | None = None
         try:
             if readonly:
                 uri = f"{self.path.resolve().as_uri()}?mode=ro"
-                self._conn = sqlite3.connect(uri, uri=True, timeout=_BUSY_TIMEOUT_S)
+                opened = sqlite3.connect(uri, uri=True, timeout=_BUSY_TIMEOUT_S)
             else:
-                self._conn = sqlite3.connect(self.path, timeout=_BUSY_TIMEOUT_S)
+                opened = sqlite3.connect(self.path, timeout=_BUSY_TIMEOUT_S)
+            self._conn = opened
+            version = self._user_version()
+            known = READABLE_VERSIONS if readonly else (0, *READABLE_VERSIONS)
+            if version not in known:
+                self._conn.close()
+                raise ConfigError(
+                    str(self.path), f"ledger schema version {version}, expected {SCHEMA_VERSION}"
+                )
+            if not readonly:
                 self._conn.execute("PRAGMA journal_mode=WAL")
                 self._conn.execute("PRAGMA synchronous=FULL")
-                with self._conn:
-                    self._conn.execute(_CREATE)
-                    if self._user_version() == 0:
-                        self._conn.execute(f"PRAGMA user_version={SCHEMA_VERSION}")
-            version = self._user_version()
+                if version < SCHEMA_VERSION:
+                    self._upgrade()
+            present = self._table_columns()
         except sqlite3.Error as error:
+            if opened is not None:
+                opened.close()
             raise ConfigError(str(self.path), f"cannot open the trial ledger: {error}") from None
-        if version != SCHEMA_VERSION:
-            self._conn.close()
-            raise ConfigError(
-                str(self.path), f"ledger schema version {version}, expected {SCHEMA_VERSION}"
-            )
+        #: Derived columns this (read-only, older) ledger lacks: computed from result_json.
+        self._derived_on_read = tuple(c for c in DERIVED_COLUMNS if c not in present)
         self._conn.row_factory = sqlite3.Row
 
     def _user_version(self) -> int:
         return int(self._conn.execute("PRAGMA user_version").fetchone()[0])
+
+    def _table_columns(self) -> set[str]:
+        return {r[1] for r in self._conn.execute("PRAGMA table_info(trials)")}
+
+    def _upgrade(self) -> None:
+        """Create the table (a new file) or migrate an older one, in one transaction.
+
+        A version-1 table gets the :data:`DERIVED_COLUMNS` (``ALTER TABLE ADD COLUMN``),
+        filled from each row's ``result_json`` (NULL where the result lacks the field).
+        """
+        conn = self._conn
+        conn.execute("BEGIN IMMEDIATE")  # the write lock: a concurrent opener waits
+        try:
+            if self._user_version() < SCHEMA_VERSION:  # re-read under the lock
+                conn.execute(_CREATE)
+                added = [c for c in DERIVED_COLUMNS if c not in self._table_columns()]
+                for name in added:
+                    conn.execute(f"ALTER TABLE trials ADD COLUMN {name} {DERIVED_COLUMNS[name]}")
+                if added:
+                    rows = conn.execute("SELECT key, result_json FROM trials").fetchall()
+                    update = (
+                        f"UPDATE trials SET {', '.join(f'{c} = ?' for c in added)} WHERE key = ?"
+                    )
+                    conn.executemany(update, [_backfill(key, text, added) for key, text in rows])
+                conn.execute(f"PRAGMA user_version={SCHEMA_VERSION}")
+            conn.commit()
+        except BaseException:
+            conn.rollback()
+            raise
 
     def record(self, key: str, job: Mapping[str, Any], result: Mapping[str, Any]) -> bool:
         """Write one finished trial in its own transaction.
@@ -112,6 +170,7 @@ class Ledger:
             "failure_reason": result.get("failure_reason"),
             "failure_detail": result.get("failure_detail"),
             **{name: result.get(name) for name in SCALAR_FIELDS},
+            **derived_columns(result),
             **{name: metrics.get(name) for name in METRIC_NAMES},
             "result_json": json.dumps(result, sort_keys=True, allow_nan=False),
             "created_at": dt.datetime.now(dt.UTC).isoformat(timespec="microseconds"),
@@ -129,12 +188,19 @@ class Ledger:
     def rows(self) -> list[dict[str, Any]]:
         """The flat trial table (every column but ``result_json``), in insertion order.
 
-        ``success`` is a bool; NaN metrics read back as None.
+        ``success`` is a bool; NaN metrics read back as None. The derived columns of an
+        older ledger opened read-only are computed from ``result_json``.
         """
-        query = f"SELECT {', '.join(FLAT_COLUMNS)} FROM trials ORDER BY rowid"
+        stored = [c for c in FLAT_COLUMNS if c not in self._derived_on_read]
+        if self._derived_on_read:
+            stored.append("result_json")
+        query = f"SELECT {', '.join(stored)} FROM trials ORDER BY rowid"
         out = []
         for r in self._conn.execute(query):
             row = dict(r)
+            if self._derived_on_read:
+                row.update(derived_columns(json.loads(row.pop("result_json"))))
+            row = {name: row[name] for name in FLAT_COLUMNS}
             row["success"] = bool(row["success"])
             out.append(row)
         return out

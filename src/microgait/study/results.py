@@ -25,13 +25,33 @@ SCALAR_FIELDS: dict[str, str] = {
     "wall_time_s": "REAL",
 }
 
-#: Why a trial failed (None when it succeeded). "error": the trial function raised or
-#: its worker process died.
+#: Wrench-stability fields of a result and their SQL column types: the trial's smallest
+#: wrench margin [N] (negative: outside the feasible set), the monitor's stability
+#: threshold [N] and the simulated time the motion wrench spent outside the set [s].
+#: None when the result predates them or the trial never reached the monitor.
+STABILITY_FIELDS: dict[str, str] = {
+    "min_wrench_margin_n": "REAL",
+    "wrench_threshold_n": "REAL",
+    "time_outside_set_s": "REAL",
+}
+
+#: Flat ledger columns derived from a result's stability and plan-modification fields
+#: (:func:`derived_columns`).
+DERIVED_COLUMNS: dict[str, str] = {
+    "n_modifications": "INTEGER",
+    **STABILITY_FIELDS,
+    "nominal_failure": "TEXT",
+}
+
+#: Why a trial failed (None when it succeeded). "rail_collision": a limb touched a rail
+#: other than its gripper's target; "error": the trial function raised or returned a bad
+#: result; "worker_lost": its worker process died.
 FAILURE_REASONS: tuple[str, ...] = (
     "planning",
     "grasp_lost",
     "wrench_infeasible",
     "self_collision",
+    "rail_collision",
     "diverged",
     "timeout",
     "worker_lost",
@@ -79,6 +99,8 @@ def error_result(
         "failure_reason": reason,
         "failure_detail": message[:_MAX_MESSAGE_CHARS],
         **{name: None for name in SCALAR_FIELDS},
+        **{name: None for name in STABILITY_FIELDS},
+        "nominal_failure": None,
         "params": to_plain(job.get("params")),
         "metrics": {name: None for name in METRIC_NAMES},
     }
@@ -129,13 +151,41 @@ def normalize_result(job: Mapping[str, Any], raw: Any) -> dict[str, Any]:
     if not isinstance(metrics, dict):
         return error_result(job, "trial result 'metrics' must be a dict")
     result["metrics"] = {**{name: None for name in METRIC_NAMES}, **metrics}
-    for name in SCALAR_FIELDS:
+    for name in (*SCALAR_FIELDS, *STABILITY_FIELDS, "nominal_failure"):
         result.setdefault(name, None)
     numbers = {
         **{f"metrics.{k}": v for k, v in result["metrics"].items()},
-        **{k: result[k] for k in SCALAR_FIELDS},
+        **{k: result[k] for k in (*SCALAR_FIELDS, *STABILITY_FIELDS)},
     }
     for name, value in numbers.items():
         if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))):
             return error_result(job, f"trial result {name} must be a number, got {value!r}")
+    if result["nominal_failure"] is not None and not isinstance(result["nominal_failure"], str):
+        return error_result(job, "trial result 'nominal_failure' must be a string or None")
+    modifications = result.get("modifications")
+    if modifications is not None and not (
+        isinstance(modifications, list) and all(isinstance(m, dict) for m in modifications)
+    ):
+        return error_result(job, "trial result 'modifications' must be a list of dicts")
     return result
+
+
+def derived_columns(result: Mapping[str, Any]) -> dict[str, Any]:
+    """The flat columns of :data:`DERIVED_COLUMNS` from a (plain) result dict.
+
+    ``n_modifications`` is the length of ``modifications`` (0 for the nominal plan), None
+    when the result has no ``modifications`` list (it predates them, or the trial raised).
+    A field missing from the result, or of the wrong type, is None: this also reads the
+    results of older ledgers.
+    """
+    modifications = result.get("modifications")
+    out: dict[str, Any] = {
+        "n_modifications": len(modifications) if isinstance(modifications, list) else None
+    }
+    for name in STABILITY_FIELDS:
+        value = result.get(name)
+        number = isinstance(value, (int, float)) and not isinstance(value, bool)
+        out[name] = float(value) if number and math.isfinite(value) else None
+    nominal = result.get("nominal_failure")
+    out["nominal_failure"] = nominal if isinstance(nominal, str) else None
+    return out
