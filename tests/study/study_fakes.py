@@ -3,6 +3,9 @@
 Metrics are a course-level value shared by every condition of a course (so pairs are
 tight) times a per-(condition, metric) effect, plus a little per-trial noise; about one
 trial in six fails. Everything derives from (robot, condition, course seed, study seed).
+About one trial in three used a modified plan (one ``ik_failure`` modification); the
+minimum wrench margin is spread over [MARGIN_LOW_N, MARGIN_HIGH_N).
+:func:`old_fake_trial` returns a result as it was before the stability fields existed.
 """
 
 from __future__ import annotations
@@ -32,6 +35,13 @@ EFFECTS = {
     "posture-low": 0.0,
 }
 _REASONS = ("planning", "grasp_lost", "timeout")
+#: Range of the fake minimum wrench margins [N].
+MARGIN_LOW_N, MARGIN_HIGH_N = -100.0, 60.0
+#: The fields a result had before the stability fields (ledger schema version 1).
+OLD_FIELDS = (
+    "robot", "condition", "course_seed", "success", "failure_reason", "distance_m",
+    "traversal_time_s", "strides", "sim_steps", "wall_time_s", "params", "versions", "metrics",
+)  # fmt: skip
 
 
 def _hash(*parts: object) -> int:
@@ -57,6 +67,8 @@ def fake_trial(job: dict) -> dict:
     metrics = {
         name: (float(v) if success else float("nan")) for name, v in zip(METRIC_NAMES, values)
     }
+    modified = h % 3 == 0
+    margin = MARGIN_LOW_N + (MARGIN_HIGH_N - MARGIN_LOW_N) * float(trial_rng.random())
     return {
         "robot": robot,
         "condition": condition,
@@ -71,7 +83,30 @@ def fake_trial(job: dict) -> dict:
         "params": job["params"],
         "versions": {"microgait": "fake", "mujoco": "fake", "numpy": np.__version__},
         "metrics": metrics,
+        "min_wrench_margin_n": margin,
+        "wrench_threshold_n": float(job["params"]["wrench_residual_threshold_n"]),
+        "time_outside_set_s": max(0.0, -margin / 100.0),
+        "modifications": (
+            [
+                {
+                    "stride": int(h % 7),
+                    "limb": "LF",
+                    "trigger": "ik_failure",
+                    "from_anchor": "a3",
+                    "to_anchor": "a5",
+                }
+            ]
+            if modified
+            else []
+        ),
+        "nominal_failure": "ik_failure: no IK solution at the nominal anchor" if modified else None,
     }
+
+
+def old_fake_trial(job: dict) -> dict:
+    """:func:`fake_trial` without the stability and plan-modification fields."""
+    result = fake_trial(job)
+    return {name: result[name] for name in OLD_FIELDS}
 
 
 def slow_fake_trial(job: dict) -> dict:

@@ -113,7 +113,7 @@ class Ledger:
                 if version < SCHEMA_VERSION:
                     self._upgrade()
             present = self._table_columns()
-        except sqlite3.Error as error:
+        except (sqlite3.Error, ValueError) as error:  # ValueError: a migrated row's bad JSON
             if opened is not None:
                 opened.close()
             raise ConfigError(str(self.path), f"cannot open the trial ledger: {error}") from None
