@@ -1,6 +1,8 @@
 """The simulated world: a robot on a course, in zero gravity, grasping its first anchors.
 
-Only gripper geoms and rails collide (contype/conaffinity); the model uses the physics
+Grippers touch rails; with ``limb_collisions`` (the default) the limbs' capsules, motor
+balls and the base collide with each other and with rails too (``robots.mjcf``); the
+model uses the physics
 options of :func:`microgait.robots.mjcf.set_physics_options` (1 ms, implicitfast,
 elliptic cones, impratio 10, Newton, auto-reset disabled).
 """
@@ -16,7 +18,7 @@ from scipy.spatial.transform import Rotation
 from microgait.control.ik import LimbIK
 from microgait.courses.anchors import Anchor, Course
 from microgait.errors import KinematicsError
-from microgait.planning.stride_goal import base_pose_from_contacts, grasp_rotation
+from microgait.planning.stride_goal import base_pose_from_contacts, grasp_frame
 from microgait.robots.mjcf import (
     RAIL_CONAFFINITY,
     RAIL_CONTYPE,
@@ -107,6 +109,7 @@ def initial_configuration(
     course: Course,
     base_height_m: float = DEFAULT_BASE_HEIGHT_M,
     stance_length_m: float = DEFAULT_STANCE_LENGTH_M,
+    grasp_yaw: str = "anchor",
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, Anchor]]:
     """Nominal start posture: base pose from the start anchors and limb IK.
 
@@ -126,7 +129,7 @@ def initial_configuration(
         anchor = stance[limb.name]
         hip = base_pos + base_rot @ np.array(limb.mount_position_m)
         target = gripper_centre_at(anchor, robot, INITIAL_PRELOAD_M)
-        rot_world = grasp_rotation(anchor, hip)
+        rot_world = grasp_frame(grasp_yaw, anchor, hip, base_rot[:, 0])
         ik = LimbIK(limb)
         result = ik.solve(base_rot.T @ (target - base_pos), base_rot.T @ rot_world)
         if not result.ok:
@@ -164,16 +167,18 @@ def build_scene(
     course: Course,
     base_height_m: float = DEFAULT_BASE_HEIGHT_M,
     stance_length_m: float = DEFAULT_STANCE_LENGTH_M,
+    grasp_yaw: str = "anchor",
+    limb_collisions: bool = True,
 ) -> Scene:
     """Robot + course in one MjSpec, compiled, with a ``home`` keyframe at the start stance."""
     spec = mujoco.MjSpec()
     spec.modelname = f"{robot.name}_course{course.seed}"
     set_physics_options(spec)
-    add_robot(spec, robot)
+    add_robot(spec, robot, limb_collisions)
     add_course(spec, course)
     _add_environment(spec)
     base_pos, base_quat, q_limbs, stance = initial_configuration(
-        robot, course, base_height_m, stance_length_m
+        robot, course, base_height_m, stance_length_m, grasp_yaw
     )
     model = spec.compile()
     index = RobotIndex.of(model, robot)

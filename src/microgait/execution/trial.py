@@ -27,6 +27,7 @@ from microgait.control.computed_torque import ComputedTorqueController, ControlG
 from microgait.courses import generate_course
 from microgait.execution import kernel
 from microgait.execution.kernel import StepLoop
+from microgait.execution.collisions import CollisionWatch
 from microgait.execution.monitor import GraspMonitor, WrenchMonitor
 from microgait.execution.recorder import StrideRecorder
 from microgait.execution.scene import Scene, build_scene
@@ -192,7 +193,8 @@ class TrialRunner:
         self.options = options or TrialOptions()
         self.course = generate_course(course_seed)
         self.scene = scene or build_scene(
-            robot, self.course, gait.base_height_m, gait.stance_length_m
+            robot, self.course, gait.base_height_m, gait.stance_length_m, gait.grasp_yaw,
+            gait.limb_collisions,
         )
         self.model = self.scene.model
         self.data = self.scene.new_data()
@@ -212,6 +214,7 @@ class TrialRunner:
             self.contact_model, gait.wrench_residual_threshold_n, g.sphere_radius_m
         )
         self.recorder = StrideRecorder(self.model, self.index, robot)
+        self.collisions = CollisionWatch(self.model, robot, self.course)
         self.steps = 0
         self.strides = 0
         self.min_margin = float("inf")
@@ -335,6 +338,8 @@ class TrialRunner:
         fb = 0
         next_feedback = feedback_steps[0] if feedback_steps else n_steps
         contacts = dict(stance.contacts)
+        for k, name in enumerate(self.robot.limb_names):
+            self.collisions.allow(k, {contacts[name].anchor.id, plan.targets[name].id})
         for t0, t1, score in plan.configurations:
             self.metrics.add_configuration_score(score, t1 - t0)
         rec = self.recorder
@@ -434,6 +439,10 @@ class TrialRunner:
         if lost is not None:
             name = self.robot.limb_names[lost]
             raise _TrialEnd("grasp_lost", f"limb {name} detached at t={data.time:.3f} s")
+        if self.collisions.enabled:
+            collision = self.collisions.check(data)
+            if collision is not None:
+                raise _TrialEnd(collision.reason, collision.detail)
         self._check_wrench(contacts, rec.filtered_wrench(n_done - 1))
         if frame_every and self.steps % frame_every < CHUNK_STEPS:
             opts.frame_callback(self.model, data)
@@ -468,6 +477,7 @@ class TrialRunner:
                     f"limb {name} missed its re-grasp of anchor {plan.targets[name].id}",
                 )
             contacts[name] = self._measured_contact(k, plan.targets[name])
+            self.collisions.allow(k, {plan.targets[name].id})
             self.stance_mask[k] = True
             cols = slice(6 * k, 6 * k + 6)
             q_des[s:, cols] += self.correction[cols]  # bake the swing feedback in

@@ -50,6 +50,14 @@ class GaitParams(BaseModel):
     """Maximum base travel speed [m/s] (the trapezoid's cruise speed cap)."""
     base_height_m: PositiveFloat = 0.8
     """Nominal base height: clearance of the base frame from the contact plane [m]."""
+    grasp_yaw: Literal["anchor", "free"] = "anchor"
+    """Grasp orientation: "anchor" aligns the gripper with the anchor's 6D frame (a half
+    turn about the normal allowed); "free" picks the rotation about the normal from the
+    hip direction (the older behaviour)."""
+    limb_collisions: Annotated[bool, Strict()] = True
+    """Limbs, base and rails collide physically in MuJoCo; a contact between bodies that
+    should not touch ends the trial (``self_collision``, ``rail_collision``). False: only
+    grippers touch rails and self-collision is a planner check only (the older model)."""
     stance_length_m: PositiveFloat = 0.9
     """Distance between hind and front anchors of the start stance [m]."""
     base_blend_fraction: Annotated[float, Strict(), Field(gt=0.0, le=0.5)] = 0.3
@@ -142,6 +150,11 @@ def condition_params(name: str, overrides: dict[str, Any] | None = None) -> Gait
     return gait_from_dict({**CONDITIONS[name], **(overrides or {})})
 
 
+#: GaitParams fields that ``--set`` passes on as text, and those it reads as booleans.
+_TEXT_FIELDS = ("swing_order", "overlap", "grasp_yaw", "monitor_contact_model")
+_BOOL_FIELDS = ("limb_collisions",)
+
+
 def parse_set_option(items: tuple[str, ...] | list[str]) -> dict[str, Any]:
     """Parse ``key=value`` strings (``--set``) into typed overrides of GaitParams fields."""
     fields = GaitParams.model_fields
@@ -155,7 +168,11 @@ def parse_set_option(items: tuple[str, ...] | list[str]) -> dict[str, Any]:
             raise ConfigError(f"--set {key}", "unknown gait parameter")
         raw = raw.strip()
         value: Any = raw
-        if key not in ("swing_order", "overlap"):
+        if key in _BOOL_FIELDS:
+            if raw.lower() not in ("true", "false"):
+                raise ConfigError(f"--set {key}", f"must be true or false, got {raw!r}")
+            value = raw.lower() == "true"
+        elif key not in _TEXT_FIELDS:
             try:
                 number = float(raw)
             except ValueError:

@@ -31,7 +31,7 @@ from microgait.planning.coordination import (
 )
 from microgait.planning.gait import GaitParams
 from microgait.planning.order_score import OrderScorer
-from microgait.planning.stride_goal import base_pose_from_contacts, grasp_rotation
+from microgait.planning.stride_goal import base_pose_from_contacts, grasp_frame
 from microgait.planning.swing import SwingPlan, plan_swing, swing_path_length, swing_path_points
 from microgait.robots.spec import RobotSpec
 
@@ -247,7 +247,7 @@ class StridePlanner:
         for name in self.limb_names:
             anchor = targets[name]
             hip_goal = goal_p + goal_R @ self.hips[name]
-            R_t = grasp_rotation(anchor, hip_goal)
+            R_t = grasp_frame(gait.grasp_yaw, anchor, hip_goal, goal_R[:, 0])
             p_t = anchor.position + anchor.normal * self.gripper_offset
             target_poses[name] = (p_t, R_t)
             c = stance.contacts[name]

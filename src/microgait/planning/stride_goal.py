@@ -71,13 +71,38 @@ def base_pose_from_contacts(
     return centroid + height_m * z_axis, rotation
 
 
-def grasp_rotation(anchor: "Anchor", hip_world: np.ndarray) -> np.ndarray:
-    """Tool frame for grasping ``anchor`` from a hip at ``hip_world`` (3,).
+#: Grasp orientation rules (``GaitParams.grasp_yaw``).
+GRASP_YAW_RULES = ("anchor", "free")
 
-    z = the contact normal; x = the hip-to-anchor direction projected on the rail
-    plane (the gripper "points" away from the hip about the normal), which keeps
-    the wrist away from large twists.
+#: Half turn about the contact normal (a rail is symmetric about its normal).
+_HALF_TURN_Z = np.diag([-1.0, -1.0, 1.0])
+
+
+def grasp_rotation(anchor: "Anchor", heading_world: np.ndarray) -> np.ndarray:
+    """Tool frame for grasping ``anchor``: the anchor's full 6D frame ("full 6D limb
+    manipulation", methods.tex), or that frame turned half a turn about the contact normal.
+
+    A handrail is symmetric about its normal, so both frames grasp it alike; the one whose
+    x-axis points along ``heading_world`` (the base heading) is chosen, so consecutive
+    grasps of rails that run along the course keep the wrist near one configuration.
+
+    Args:
+        anchor: the anchor to grasp.
+        heading_world: (3,) the base's forward direction in the world.
+
+    Returns:
+        (3, 3) rotation of the tool frame in the world (columns x, y, z; z = normal).
     """
+    rotation = anchor.rotation
+    if float(rotation[:, 0] @ heading_world) < 0.0:
+        return rotation @ _HALF_TURN_Z
+    return np.array(rotation)
+
+
+def grasp_rotation_free_yaw(anchor: "Anchor", hip_world: np.ndarray) -> np.ndarray:
+    """The older, free-yaw tool frame (``grasp_yaw = "free"``): z = the contact normal,
+    x = the hip-to-anchor direction projected on the rail plane. The rotation about the
+    normal is then chosen for the wrist's convenience, not by the anchor."""
     z = anchor.normal
     d = anchor.position - hip_world
     x = d - (d @ z) * z
@@ -85,3 +110,12 @@ def grasp_rotation(anchor: "Anchor", hip_world: np.ndarray) -> np.ndarray:
         x = anchor.rotation[:, 0]
     x = x / np.linalg.norm(x)
     return np.column_stack([x, np.cross(z, x), z])
+
+
+def grasp_frame(
+    rule: str, anchor: "Anchor", hip_world: np.ndarray, heading_world: np.ndarray
+) -> np.ndarray:
+    """The tool frame for ``anchor`` under a ``GaitParams.grasp_yaw`` rule."""
+    if rule == "free":
+        return grasp_rotation_free_yaw(anchor, hip_world)
+    return grasp_rotation(anchor, heading_world)

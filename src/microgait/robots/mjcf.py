@@ -21,9 +21,21 @@ from microgait.errors import ModelBuildError
 from microgait.robots.inertia import MassPart, box, combine, rod, solid_sphere
 from microgait.robots.spec import AXIS_VECTORS, LimbSpec, RobotSpec
 
-#: contype / conaffinity bits: grippers collide with rails only.
+#: contype / conaffinity bits. Bit 1: grippers, bit 2: rails, bit 4: the robot's body
+#: (link capsules, motor balls, base box). Grippers and rails always collide; with
+#: ``limb_collisions`` the body geoms collide with each other, with grippers and with
+#: rails as well (physical self-collision), and grippers collide with each other.
 GRIPPER_CONTYPE, GRIPPER_CONAFFINITY = 1, 2
-RAIL_CONTYPE, RAIL_CONAFFINITY = 2, 1
+RAIL_CONTYPE, RAIL_CONAFFINITY = 2, 1 | 4
+BODY_BIT = 4
+#: Gripper bits when the body collides too.
+GRIPPER_BODY_CONTYPE, GRIPPER_BODY_CONAFFINITY = 1 | BODY_BIT, 2 | BODY_BIT
+#: Body geoms: touch other body geoms, grippers (their contype has BODY_BIT) and rails.
+BODY_CONTYPE, BODY_CONAFFINITY = BODY_BIT, BODY_BIT | 2
+#: Motor-ball and link-3 capsule radii as fractions (as the planner's capsule model,
+#: :mod:`microgait.planning.collision`, so predictor and physics use the same shapes).
+MOTOR_BALL_SCALE = 0.8
+LINK3_RADIUS_SCALE = 0.6
 
 #: Contact detection band of gripper geoms [m] (see add_gripper).
 GRIPPER_GAP_M = 0.005
@@ -76,7 +88,13 @@ def add_defaults(spec: mujoco.MjSpec) -> None:
     collision.geom.density = 0.0
 
 
-def _add_limb(spec: mujoco.MjSpec, base: mujoco.MjsBody, robot: RobotSpec, limb: LimbSpec) -> None:
+def _add_limb(
+    spec: mujoco.MjSpec,
+    base: mujoco.MjsBody,
+    robot: RobotSpec,
+    limb: LimbSpec,
+    limb_collisions: bool = False,
+) -> None:
     L1, L2, L3 = limb.link_lengths_m
     rho = limb.link_density_kg_m
     j = limb.joints
@@ -146,11 +164,63 @@ def _add_limb(spec: mujoco.MjSpec, base: mujoco.MjsBody, robot: RobotSpec, limb:
         if index == 1:
             # force/torque at the hip: the wrench between the limb and the base
             body.add_site(name=f"{limb.name}_hip_ft", size=[0.012, 0, 0], group=5)
+        if limb_collisions:
+            _add_body_collision(spec, body, robot, limb, index)
         parent = body
-    add_gripper(spec, parent, limb, L3, robot)
+    add_gripper(spec, parent, limb, L3, robot, limb_collisions)
+    if limb_collisions:
+        # one limb never collides with itself (parent/child pairs are filtered by MuJoCo;
+        # the others overlap at the wrist centre by construction); the hip ball and the
+        # first link sit on the base's mount
+        names = [f"{limb.name}_link{i}" for i in range(1, 7)] + [gripper_body_name(limb.name)]
+        for a in range(len(names)):
+            for b in range(a + 2, len(names)):
+                spec.add_exclude(bodyname1=names[a], bodyname2=names[b])
+        spec.add_exclude(bodyname1="base", bodyname2=f"{limb.name}_link2")
 
 
-def add_gripper(spec, parent, limb: LimbSpec, L3: float, robot: RobotSpec) -> None:
+def _add_body_collision(
+    spec: mujoco.MjSpec, body: mujoco.MjsBody, robot: RobotSpec, limb: LimbSpec, index: int
+) -> None:
+    """Collision geoms of limb body ``index`` (1-6): the planner's capsule model."""
+    L1, L2, L3 = limb.link_lengths_m
+    j = limb.joints
+    common = dict(
+        default=spec.find_default("collision"), contype=BODY_CONTYPE, conaffinity=BODY_CONAFFINITY,
+        condim=3,
+    )
+    balls = {
+        1: max(j[0].motor_radius_m, j[1].motor_radius_m),
+        3: j[2].motor_radius_m,
+        4: max(j[3].motor_radius_m, j[4].motor_radius_m, j[5].motor_radius_m),
+    }
+    links = {
+        2: (L1, limb.link_radius_m),
+        3: (L2, limb.link_radius_m),
+        6: (L3 - robot.gripper.sphere_radius_m, limb.link_radius_m * LINK3_RADIUS_SCALE),
+    }
+    if index in balls:
+        body.add_geom(
+            name=f"{limb.name}_c{index}_ball", type=mujoco.mjtGeom.mjGEOM_SPHERE,
+            size=[MOTOR_BALL_SCALE * balls[index], 0, 0], **common,
+        )
+    if index in links:
+        length, radius = links[index]
+        body.add_geom(
+            name=f"{limb.name}_c{index}_link", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+            fromto=[0, 0, 0, 0, 0, -length], size=[radius, 0, 0], **common,
+        )
+
+
+def add_gripper(
+    spec: mujoco.MjSpec,
+    parent: mujoco.MjsBody,
+    limb: LimbSpec,
+    L3: float,
+    robot: RobotSpec,
+    limb_collisions: bool = False,
+) -> None:
+    """The gripper body: a sphere and its peripheral contact points, sensor sites."""
     g = robot.gripper
     r = g.sphere_radius_m
     gripper = parent.add_body(name=gripper_body_name(limb.name), pos=[0.0, 0.0, -L3])
@@ -158,8 +228,8 @@ def add_gripper(spec, parent, limb: LimbSpec, L3: float, robot: RobotSpec) -> No
     collision = spec.find_default("collision")
     common = dict(
         default=collision,
-        contype=GRIPPER_CONTYPE,
-        conaffinity=GRIPPER_CONAFFINITY,
+        contype=GRIPPER_BODY_CONTYPE if limb_collisions else GRIPPER_CONTYPE,
+        conaffinity=GRIPPER_BODY_CONAFFINITY if limb_collisions else GRIPPER_CONAFFINITY,
         condim=3,
         friction=[g.friction, 0.005, 0.0001],
         # Detection band: contacts within the gap are inactive for the solver but the
@@ -199,8 +269,16 @@ def add_gripper(spec, parent, limb: LimbSpec, L3: float, robot: RobotSpec) -> No
     gripper.add_site(name=f"{limb.name}_range", size=[0.005, 0, 0], quat=[0, 1, 0, 0], group=5)
 
 
-def add_robot(spec: mujoco.MjSpec, robot: RobotSpec) -> mujoco.MjsBody:
-    """Add the robot (free-floating base, limbs, actuators, sensors) to ``spec``."""
+def add_robot(
+    spec: mujoco.MjSpec, robot: RobotSpec, limb_collisions: bool = True
+) -> mujoco.MjsBody:
+    """Add the robot (free-floating base, limbs, actuators, sensors) to ``spec``.
+
+    Args:
+        limb_collisions: the links, motor balls and base collide physically with each
+            other and with rails (``False``: only grippers and rails collide, the older
+            model in which self-collision was a planner check only).
+    """
     if spec.find_default("visual") is None:
         add_defaults(spec)
     base = spec.worldbody.add_body(name="base")
@@ -213,8 +291,14 @@ def add_robot(spec: mujoco.MjSpec, robot: RobotSpec) -> mujoco.MjsBody:
         rgba=list(_BASE_RGBA),
     )
     base.add_site(name="base_site", size=[0.02, 0, 0], group=4)
+    if limb_collisions:
+        base.add_geom(
+            name="base_collision", default=spec.find_default("collision"),
+            type=mujoco.mjtGeom.mjGEOM_BOX, size=[s / 2.0 for s in robot.base.size_m],
+            contype=BODY_CONTYPE, conaffinity=BODY_CONAFFINITY, condim=3,
+        )
     for limb in robot.limbs:
-        _add_limb(spec, base, robot, limb)
+        _add_limb(spec, base, robot, limb, limb_collisions)
     for limb in robot.limbs:
         for index, joint in enumerate(limb.joints, start=1):
             act = spec.add_actuator(
