@@ -16,6 +16,7 @@ import click
 
 from microgait import __version__
 from microgait.errors import ConfigError, KinematicsError, MicrogaitError
+from microgait.study.corrections import CORRECTION_CHOICES
 
 #: Exit code of every input error.
 EXIT_USAGE = 2
@@ -89,6 +90,17 @@ def _positive_finite(
     if value is not None and not (math.isfinite(value) and value > 0):
         raise click.BadParameter(f"must be a positive finite number, got {value}")
     return value
+
+
+_correction_option = click.option(
+    "--correction",
+    type=click.Choice(CORRECTION_CHOICES),
+    default="none",
+    show_default=True,
+    help="Which p-values mark a change significant in the report and its heatmaps: none "
+    "(the paper's uncorrected paired t-test at 0.05), holm (Holm-Bonferroni) or bh "
+    "(Benjamini-Hochberg), over all tests of the report.",
+)
 
 
 @click.group(cls=_OneLineErrors, context_settings={"help_option_names": ["-h", "--help"]})
@@ -247,8 +259,9 @@ def trial(
               help="Client certificate (PEM) for a tls:// scheduler.")
 @click.option("--tls-key", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Client private key (PEM) for a tls:// scheduler.")
+@_correction_option
 def study(config_path, quick, robots, conditions, courses, workers, out_dir, no_progress,
-          executor_kind, scheduler, tls_ca, tls_cert, tls_key) -> None:
+          executor_kind, scheduler, tls_ca, tls_cert, tls_key, correction) -> None:
     """Run a design study (resumable: finished trials are skipped) and write its report."""
     from microgait.study.config import apply_overrides, default_study, load_study, quick_study
     from microgait.study.runner import run_study
@@ -265,14 +278,18 @@ def study(config_path, quick, robots, conditions, courses, workers, out_dir, no_
     definition = load_study(config_path) if config_path else (quick_study() if quick else default_study())
     definition = apply_overrides(definition, robots=robots, conditions=conditions, courses=courses, workers=workers)
     if executor_kind == "local":
-        summary = run_study(definition, out_dir, workers=workers, progress=not no_progress)
+        summary = run_study(
+            definition, out_dir, workers=workers, progress=not no_progress, correction=correction
+        )
     else:
         from microgait.study.dask_executor import DaskExecutor, TLSFiles
 
         tls = TLSFiles.from_options(tls_ca, tls_cert, tls_key)
         local_workers = None if scheduler else definition.workers
         with DaskExecutor(workers=local_workers, scheduler=scheduler, tls=tls) as executor:
-            summary = run_study(definition, out_dir, progress=not no_progress, executor=executor)
+            summary = run_study(
+                definition, out_dir, progress=not no_progress, executor=executor, correction=correction
+            )
     click.echo(
         f"{summary.total} trials ({summary.skipped} already done, {summary.ran} run) in "
         f"{summary.wall_time_s:.0f} s: {summary.succeeded} succeeded, {summary.failed} failed "
@@ -283,11 +300,12 @@ def study(config_path, quick, robots, conditions, courses, workers, out_dir, no_
 
 @main.command()
 @click.argument("out_dir", type=click.Path(file_okay=False, path_type=Path))
-def report(out_dir: Path) -> None:
+@_correction_option
+def report(out_dir: Path, correction: str) -> None:
     """(Re)write the report of a study directory: tables, statistics, heatmaps."""
     from microgait.study.report import write_report
 
-    for path in write_report(out_dir):
+    for path in write_report(out_dir, correction):
         click.echo(str(path))
 
 

@@ -11,14 +11,18 @@ Two corrections are offered, each over the whole family of tests of a report:
 
 Untestable comparisons (NaN p) are not tests: they are left out of the count ``m`` and
 their adjusted value stays NaN.
+
+numpy and scipy are imported on first use: the CLI reads :data:`CORRECTION_CHOICES`
+without loading them.
 """
 
 from __future__ import annotations
 
 import enum
+from typing import TYPE_CHECKING
 
-import numpy as np
-from scipy import stats as scipy_stats
+if TYPE_CHECKING:
+    import numpy as np
 
 
 class Correction(enum.StrEnum):
@@ -70,6 +74,8 @@ def holm(p: np.ndarray) -> np.ndarray:
     Returns:
         (k,) adjusted p-values, in the input order.
     """
+    import numpy as np
+
     p = np.asarray(p, dtype=float)
     out = np.full(p.shape, np.nan)
     finite = np.flatnonzero(np.isfinite(p))
@@ -96,6 +102,9 @@ def benjamini_hochberg(p: np.ndarray) -> np.ndarray:
     Returns:
         (k,) q-values, in the input order.
     """
+    import numpy as np
+    from scipy import stats as scipy_stats
+
     p = np.asarray(p, dtype=float)
     out = np.full(p.shape, np.nan)
     finite = np.isfinite(p)

@@ -1,8 +1,12 @@
-"""Heatmaps of the paired comparisons (the paper's Fig. "result heatmap").
+"""Figures of the report: heatmaps of the paired comparisons, and the wrench margins.
 
-Rows are variants, columns are metrics; each cell shows the % change against the
-reference. Colour is the % change on a diverging map centred at 0, clipped symmetrically;
-cells whose change is not significant (p > 0.05) or not testable are grey.
+Heatmaps (the paper's Fig. "result heatmap"): rows are variants, columns are metrics; each
+cell shows the % change against the reference. Colour is the % change on a diverging map
+centred at 0, clipped symmetrically; cells whose change is not significant under the
+chosen correction (its p > 0.05) or not testable are grey.
+
+Margins (``margins.png``): the minimum wrench margin of every trial, a box per condition
+and one panel per robot, with the monitor's failure bound (``-threshold``) drawn.
 
 matplotlib is imported here only, through its object API and the Agg canvas: no pyplot,
 no global backend switch.
@@ -11,12 +15,15 @@ no global backend switch.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from microgait.study.corrections import Correction
 from microgait.study.results import METRIC_NAMES
+from microgait.study.stability import failure_margin_n
 from microgait.study.stats import ALPHA, PairedComparison
 
 #: Diverging colormap (blue: decrease, red: increase).
@@ -63,12 +70,24 @@ def write_heatmap(
     title: str,
     metrics: Sequence[str] = METRIC_NAMES,
     alpha: float = ALPHA,
+    correction: Correction | str = Correction.NONE,
+    n_tests: int | None = None,
 ) -> Path:
     """Draw one heatmap (rows: variants in order of appearance; columns: ``metrics``).
+
+    Args:
+        comparisons: the cells (each with its p, p_holm, q_bh).
+        path: the PNG to write.
+        title: the figure title.
+        metrics: the columns, in order.
+        alpha: significance level.
+        correction: which p-value greys out a cell (its value > ``alpha``).
+        n_tests: the size of the correction's family of tests (named in the caption).
 
     Returns:
         the PNG path.
     """
+    correction = Correction(correction)
     from matplotlib import colormaps
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.colors import Normalize
@@ -89,7 +108,7 @@ def write_heatmap(
             continue
         i, j = rows.index(label), list(metrics).index(metric)
         pct[i, j] = c.pct_change
-        significant[i, j] = c.significant(alpha) and math.isfinite(c.pct_change)
+        significant[i, j] = c.significant(alpha, correction) and math.isfinite(c.pct_change)
         n_pairs[label] = max(n_pairs[label], c.n)
 
     limit = clip_limit(pct, significant)
@@ -122,13 +141,102 @@ def write_heatmap(
     bar = fig.colorbar(image, ax=ax, extend="both", fraction=0.04, pad=0.02)
     bar.set_label("% change vs reference")
     fig.supxlabel(
-        f"grey: p > {alpha:g} (paired t-test) or not testable; colour clipped at ±{limit:g} %",
+        f"grey: {significance_rule(correction, alpha, n_tests, holds=False)} or not testable; "
+        f"colour clipped at ±{limit:g} %",
         fontsize=8,
         color="#333333",
     )
     path = Path(path)
     fig.savefig(path, dpi=DPI)
     return path
+
+
+def significance_rule(
+    correction: Correction, alpha: float = ALPHA, n_tests: int | None = None, holds: bool = True
+) -> str:
+    """The significance rule in words, e.g. ``"Holm–Bonferroni p ≤ 0.05 over 195 tests"``
+    (``holds=False``: its negation, ``>``)."""
+    sign = "≤" if holds else ">"
+    family = f" over {n_tests} tests" if n_tests is not None else ""
+    if correction is Correction.NONE:
+        return f"p {sign} {alpha:g} (paired t-test, uncorrected)"
+    return f"{correction.label} {correction.column} {sign} {alpha:g}{family}"
+
+
+def write_margins_plot(
+    rows: Sequence[Mapping[str, Any]],
+    robots: Sequence[str],
+    conditions: Sequence[str],
+    path: str | Path,
+    thresholds_n: Mapping[tuple[str, str], Sequence[float]],
+) -> Path | None:
+    """``margins.png``: per robot a panel, per condition a box of the trials' minimum wrench
+    margins [N] with every trial as a dot (filled: succeeded, cross: failed), the
+    feasible-set boundary (0) and each condition's failure bound (``-threshold``).
+
+    Args:
+        rows: ledger rows (``min_wrench_margin_n``, ``success``).
+        robots: one panel each, in order.
+        conditions: the x axis, in order.
+        path: the PNG to write.
+        thresholds_n: per (robot, condition) the stability thresholds [N] to draw.
+
+    Returns:
+        the PNG path, or None when no trial has a margin (nothing is written).
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    values: dict[tuple[str, str], list[tuple[float, bool]]] = {}
+    for row in rows:
+        margin = row.get("min_wrench_margin_n")
+        if margin is not None and math.isfinite(margin):
+            key = (row["robot"], row["condition"])
+            values.setdefault(key, []).append((float(margin), bool(row["success"])))
+    if not values:
+        return None
+    fig = Figure(
+        figsize=(max(6.0, 1.1 * len(conditions) + 2.0), 3.4 * len(robots) + 0.8),
+        layout="constrained",
+    )
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(len(robots), 1, squeeze=False, sharex=True)[:, 0]
+    jitter = np.random.default_rng(0)  # dot positions only: the figure is reproducible
+    for ax, robot in zip(axes, robots):
+        ax.axhline(0.0, color="#777777", linewidth=0.8, linestyle=":")
+        for i, condition in enumerate(conditions):
+            trials = values.get((robot, condition), [])
+            if trials:
+                margins = np.array([m for m, _ in trials])
+                ok = np.array([s for _, s in trials])
+                ax.boxplot(margins, positions=[i], widths=0.6, showfliers=False)
+                x = i + jitter.uniform(-0.18, 0.18, margins.size)
+                ax.scatter(x[ok], margins[ok], s=9, color="#1f77b4", alpha=0.7, zorder=3)
+                ax.scatter(x[~ok], margins[~ok], s=14, color="#d62728", marker="x", zorder=3)
+            for threshold in thresholds_n.get((robot, condition), ()):
+                bound = failure_margin_n(threshold)
+                ax.hlines(bound, i - 0.45, i + 0.45, color="#d62728", linestyle="--")
+        ax.set_title(robot)
+        ax.set_ylabel("min wrench margin [N]")
+    axes[-1].set_xticks(range(len(conditions)))
+    axes[-1].set_xticklabels(conditions, rotation=30, ha="right")
+    axes[-1].set_xlim(-0.6, len(conditions) - 0.4)
+    fig.suptitle("Minimum wrench margin per trial (box: quartiles and range)")
+    fig.legend(handles=_margin_legend(), loc="outside lower center", ncol=4, fontsize=8)
+    path = Path(path)
+    fig.savefig(path, dpi=DPI)
+    return path
+
+
+def _margin_legend() -> list[Any]:
+    from matplotlib.lines import Line2D
+
+    return [
+        Line2D([], [], color="#1f77b4", marker="o", linestyle="", label="succeeded"),
+        Line2D([], [], color="#d62728", marker="x", linestyle="", label="failed"),
+        Line2D([], [], color="#777777", linestyle=":", label="feasible-set boundary (0)"),
+        Line2D([], [], color="#d62728", linestyle="--", label="failure bound (−threshold)"),
+    ]
 
 
 def _row_label(c: PairedComparison) -> str:

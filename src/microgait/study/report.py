@@ -3,10 +3,15 @@
 ``write_report(DIR)`` (also ``microgait report DIR``) reads ``DIR/trials.sqlite`` and
 writes, next to it:
 
-* ``success.csv``, ``success.md``: successful trials per condition and robot, and the
-  failures broken down by reason;
-* ``stats.csv``: every paired comparison (``stats.PairedComparison``);
-* ``heatmap_<robot>.png`` per robot, ``heatmap_morphology.png``;
+* ``success.csv``, ``success.md``: successful trials per condition and robot, the
+  failures broken down by reason, the share of trials that needed a plan modification and
+  the distribution of the minimum wrench margin;
+* ``margins.png``: the minimum wrench margins, a box per condition, a panel per robot
+  (when any trial recorded a margin);
+* ``stats.csv``: every paired comparison (``stats.PairedComparison``) with its CI and the
+  Holm and Benjamini–Hochberg adjusted p-values over all comparisons of the report;
+* ``heatmap_<robot>.png`` per robot, ``heatmap_morphology.png``, greyed out where a cell
+  is not significant under the chosen correction (``corrections.Correction``);
 * ``trials.csv``: the flat trial table (also ``trials.parquet`` when pyarrow is installed);
 * ``report.md``: all of it together, with the study definition and the versions.
 
@@ -26,9 +31,18 @@ from typing import Any
 
 from microgait.errors import ConfigError
 from microgait.study.config import BASELINE
+from microgait.study.corrections import Correction
 from microgait.study.ledger import Ledger, ledger_path
-from microgait.study.runner import MANIFEST_FILE, STUDY_FILE
-from microgait.study.stats import ALPHA, PairedComparison, gait_comparisons, morphology_comparisons
+from microgait.study.report_comparisons import comparisons_markdown
+from microgait.study.report_definition import definition_markdown
+from microgait.study.runner import MANIFEST_FILE
+from microgait.study.stats import (
+    PairedComparison,
+    gait_comparisons,
+    morphology_comparisons,
+    n_tests,
+    with_adjusted_p,
+)
 from microgait.study.tables import (
     success_markdown,
     write_stats_csv,
@@ -39,12 +53,18 @@ from microgait.study.tables import (
 Row = dict[str, Any]
 
 
-def write_report(out_dir: str | Path) -> list[Path]:
+def write_report(out_dir: str | Path, correction: Correction | str = Correction.NONE) -> list[Path]:
     """Write every report file of the study in ``out_dir``; return their paths.
+
+    Args:
+        out_dir: the study directory (holds ``trials.sqlite``).
+        correction: which p-value decides significance in ``report.md`` and masks the
+            heatmaps: ``none`` (the paper's uncorrected paired t-test), ``holm`` or ``bh``.
 
     Raises:
         ConfigError: naming the directory, when it holds no ledger or an empty one.
     """
+    correction = Correction(correction)
     out = Path(out_dir)
     path = ledger_path(out)
     if not path.is_file():
@@ -58,49 +78,73 @@ def write_report(out_dir: str | Path) -> list[Path]:
     rows, robots, conditions = _select(all_rows, manifest)
     if not rows:
         raise ConfigError(str(out), f"{path.name} holds no trial of the study in {MANIFEST_FILE}")
-    hidden = len(all_rows) - len(rows)
     keys = {row["key"] for row in rows}
-    versions = _versions(manifest, [r for r in results if r["key"] in keys])
+    results = [r for r in results if r["key"] in keys]
 
-    gait = gait_comparisons(rows, robots, conditions)
-    morphology = morphology_comparisons(rows, robots)
+    comparisons = with_adjusted_p(
+        gait_comparisons(rows, robots, conditions) + morphology_comparisons(rows, robots)
+    )
+    margins = _write_margins(out, rows, robots, conditions, manifest)
+    margins_name = margins.name if margins else None
     files = [
         write_success_csv(out / "success.csv", rows, robots, conditions),
-        _write_text(out / "success.md", success_markdown(rows, robots, conditions)),
-        write_stats_csv(out / "stats.csv", gait + morphology),
+        _write_text(out / "success.md", success_markdown(rows, robots, conditions, margins_name)),
+        write_stats_csv(out / "stats.csv", comparisons),
+        *([margins] if margins else []),
     ]
-    heatmaps = _write_heatmaps(out, gait, morphology, robots)
+    heatmaps = _write_heatmaps(out, comparisons, robots, correction)
     files += list(heatmaps.values())
     files += write_trials_table(out, rows)
-    files.append(
-        _write_text(
-            out / "report.md",
-            _report_markdown(
-                out,
-                manifest,
-                rows,
-                robots,
-                conditions,
-                versions,
-                hidden,
-                gait,
-                morphology,
-                heatmaps,
-                [f.name for f in files],
-            ),
-        )
-    )
+    header = _header(out, manifest, rows, len(all_rows) - len(rows))
+    body = [
+        *definition_markdown(manifest, rows, results, robots, conditions),
+        *_versions_markdown(_versions(manifest, results)),
+        success_markdown(rows, robots, conditions, margins_name).replace("## ", "### "),
+        *comparisons_markdown(comparisons, heatmaps, correction),
+        "## Files",
+        "",
+        *(f"- [`{f}`]({f})" for f in [*(f.name for f in files), "report.md"]),
+    ]
+    files.append(_write_text(out / "report.md", "\n".join([*header, *body]) + "\n"))
     return files
+
+
+def _write_margins(
+    out: Path,
+    rows: Sequence[Row],
+    robots: Sequence[str],
+    conditions: Sequence[str],
+    manifest: Mapping[str, Any] | None,
+) -> Path | None:
+    """``margins.png`` (None when no trial recorded a margin). The thresholds drawn are the
+    ones the trials report, else the condition's ``wrench_residual_threshold_n``."""
+    from microgait.study.figures import write_margins_plot
+
+    params = (manifest or {}).get("conditions") or {}
+    thresholds: dict[tuple[str, str], list[float]] = {}
+    for row in rows:
+        value = row.get("wrench_threshold_n")
+        cell = thresholds.setdefault((row["robot"], row["condition"]), [])
+        if value is not None and math.isfinite(value) and value not in cell:
+            cell.append(float(value))
+    for (robot, condition), cell in thresholds.items():
+        fallback = (params.get(condition) or {}).get("wrench_residual_threshold_n")
+        if not cell and isinstance(fallback, (int, float)):
+            cell.append(float(fallback))
+    return write_margins_plot(rows, robots, conditions, out / "margins.png", thresholds)
 
 
 def _write_heatmaps(
     out: Path,
-    gait: Sequence[PairedComparison],
-    morphology: Sequence[PairedComparison],
+    comparisons: Sequence[PairedComparison],
     robots: Sequence[str],
+    correction: Correction,
 ) -> dict[str, Path]:
     from microgait.study.figures import write_heatmap
 
+    m = n_tests(comparisons)
+    gait = [c for c in comparisons if c.comparison == "gait"]
+    morphology = [c for c in comparisons if c.comparison == "morphology"]
     paths: dict[str, Path] = {}
     for robot in robots:
         mine = [c for c in gait if c.robot == robot]
@@ -109,6 +153,8 @@ def _write_heatmaps(
                 mine,
                 out / f"heatmap_{robot}.png",
                 f"{robot}: % change vs {BASELINE} (paired on courses where both succeeded)",
+                correction=correction,
+                n_tests=m,
             )
     if morphology:
         reference = morphology[0].reference
@@ -116,105 +162,34 @@ def _write_heatmaps(
             morphology,
             out / "heatmap_morphology.png",
             f"Morphology: {BASELINE} gait, % change vs {reference} (paired on courses where both succeeded)",
+            correction=correction,
+            n_tests=m,
         )
     return paths
 
 
-def _report_markdown(
-    out: Path,
-    manifest: Mapping[str, Any] | None,
-    rows: Sequence[Row],
-    robots: Sequence[str],
-    conditions: Sequence[str],
-    versions: list[Mapping[str, str]],
-    hidden: int,
-    gait: Sequence[PairedComparison],
-    morphology: Sequence[PairedComparison],
-    heatmaps: Mapping[str, Path],
-    files: Sequence[str],
-) -> str:
+def _header(
+    out: Path, manifest: Mapping[str, Any] | None, rows: Sequence[Row], hidden: int
+) -> list[str]:
     study = (manifest or {}).get("study", {}).get("study", {})
-    name = study.get("name", out.name)
     now = dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
-    courses = sorted({int(row["course_seed"]) for row in rows})
-    lines = [
-        f"# Study report: {name}",
+    return [
+        f"# Study report: {study.get('name', out.name)}",
         "",
         f"Generated {now} from `trials.sqlite`: {len(rows)} trials"
         + (f" ({hidden} ledger rows of other study definitions not shown)" if hidden else "")
         + ".",
         "",
-        "## Study definition",
-        "",
     ]
-    if study:
-        lines += [
-            f"- study seed: {study.get('seed')}",
-            (
-                f"- per-trial budgets: {study.get('wall_time_budget_s')} s wall clock, "
-                f"{study.get('sim_time_budget_s')} s simulated"
-            ),
-        ]
-    lines += [
-        f"- robots: {', '.join(robots)}",
-        f"- courses: {len(courses)} (seeds {_seed_summary(courses)})",
-        f"- definition file: `{STUDY_FILE}`" if manifest else "- definition file: none",
-        "",
-        "| condition | changes from the baseline |",
-        "|---|---|",
-    ]
-    changes = (manifest or {}).get("study", {}).get("conditions", {})
-    for c in conditions:
-        text = ", ".join(f"`{k} = {v}`" for k, v in changes.get(c, {}).items())
-        lines.append(f"| {c} | {text or '—'} |")
-    lines += ["", "## Versions", "", "| package | version |", "|---|---|"]
+
+
+def _versions_markdown(versions: list[Mapping[str, str]]) -> list[str]:
+    lines = ["## Versions", "", "| package | version |", "|---|---|"]
     for v in versions:
         lines += [f"| {k} | {v[k]} |" for k in sorted(v)]
     if len(versions) > 1:
         lines += ["", f"Warning: the trials ran under {len(versions)} different version sets."]
-    lines += ["", success_markdown(rows, robots, conditions).replace("## ", "### ")]
-    lines += [
-        "## Paired comparisons",
-        "",
-        (
-            f"Paired two-sided t-tests on the courses where both trials succeeded; % change "
-            f"= 100 (variant − reference) / |reference|; grey cells: p > {ALPHA:g} or not "
-            f"testable (n < 2, zero variance). All numbers: `stats.csv`."
-        ),
-        "",
-    ]
-    for key, path in heatmaps.items():
-        chosen = morphology if key == "morphology" else [c for c in gait if c.robot == key]
-        heading = "Morphology" if key == "morphology" else f"Robot {key}"
-        lines += [f"### {heading}", "", f"![{heading}]({path.name})", ""]
-        lines += _significant_table(chosen)
-    lines += ["## Files", ""] + [f"- [`{f}`]({f})" for f in [*files, "report.md"]]
-    return "\n".join(lines) + "\n"
-
-
-def _significant_table(comparisons: Sequence[PairedComparison]) -> list[str]:
-    """One line per variant: its significant changes, largest first."""
-    from microgait.study.figures import METRIC_LABELS
-
-    by_variant: dict[str, list[PairedComparison]] = {}
-    for c in comparisons:
-        by_variant.setdefault(c.variant, []).append(c)
-    lines = [f"Significant changes (p ≤ {ALPHA:g}), largest first:", ""]
-    for variant, group in by_variant.items():
-        hits = sorted(
-            (c for c in group if c.significant() and math.isfinite(c.pct_change)),
-            key=lambda c: -abs(c.pct_change),
-        )
-        n = max((c.n for c in group), default=0)
-        text = (
-            ", ".join(
-                f"{METRIC_LABELS.get(c.metric, c.metric)} {c.pct_change:+.1f} %" for c in hits
-            )
-            or "none"
-        )
-        label = variant if group[0].comparison == "gait" else f"{variant} vs {group[0].reference}"
-        lines.append(f"- **{label}** (n = {n} pairs): {text}")
-    return lines + [""]
+    return [*lines, ""]
 
 
 def _select(
@@ -262,14 +237,6 @@ def _versions(
     if not seen and manifest and manifest.get("versions"):
         return [manifest["versions"]]
     return list(seen.values())
-
-
-def _seed_summary(courses: Sequence[int]) -> str:
-    if not courses:
-        return "none"
-    if courses == list(range(courses[0], courses[-1] + 1)):
-        return f"{courses[0]}–{courses[-1]}"
-    return ", ".join(map(str, courses[:10])) + (", …" if len(courses) > 10 else "")
 
 
 def _write_text(path: Path, text: str) -> Path:

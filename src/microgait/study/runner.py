@@ -20,6 +20,7 @@ from typing import Any, Self
 
 from microgait.errors import ConfigError, MicrogaitError
 from microgait.study.config import StudyDefinition
+from microgait.study.corrections import Correction
 from microgait.study.executors import Executor, LocalExecutor, TrialFn
 from microgait.study.jobs import current_versions, expand_jobs, job_label, trial_key
 from microgait.study.ledger import Ledger, ledger_path
@@ -60,6 +61,7 @@ def run_study(
     progress: bool = True,
     executor: Executor | None = None,
     report: bool = True,
+    correction: Correction | str = Correction.NONE,
 ) -> StudySummary:
     """Run every trial of ``study`` that ``out_dir``'s ledger does not hold yet.
 
@@ -74,11 +76,15 @@ def run_study(
         progress: show a progress bar (only when stderr is a terminal).
         executor: where trials run (default :class:`LocalExecutor`).
         report: write the report (``report.write_report``) at the end.
+        correction: the report's multiple-comparison correction (``none``: the paper's
+            uncorrected paired t-test; ``holm``; ``bh``).
 
     Raises:
         ConfigError: ``--out`` not creatable or not writable, or a robot that does not load.
         MicrogaitError: the trial function cannot be imported.
+        ValueError: an unknown ``correction`` (checked before any trial runs).
     """
+    correction = Correction(correction)
     started = time.perf_counter()
     out = check_out_dir(out_dir)
     jobs = expand_jobs(study)
@@ -104,7 +110,7 @@ def run_study(
     if report:
         from microgait.study.report import write_report
 
-        files = tuple(write_report(out))
+        files = tuple(write_report(out, correction))
     return StudySummary(
         out_dir=out,
         total=len(keyed),

@@ -17,12 +17,32 @@ from typing import Any
 
 from microgait.study.ledger import FLAT_COLUMNS
 from microgait.study.results import FAILURE_REASONS
+from microgait.study.stability import (
+    StabilitySummary,
+    stability_markdown,
+    stability_summaries,
+)
 from microgait.study.stats import PairedComparison
 
 Row = Mapping[str, Any]
 
 #: Columns of ``stats.csv`` (the fields of ``stats.PairedComparison``).
 STATS_COLUMNS: tuple[str, ...] = tuple(f.name for f in fields(PairedComparison))
+#: Columns of ``success.csv`` between the success rate and the failure reasons.
+STABILITY_CSV_COLUMNS: tuple[str, ...] = (
+    "modification_known",
+    "modified",
+    "modified_share",
+    "margin_trials",
+    "margin_min_n",
+    "margin_q25_n",
+    "margin_median_n",
+    "margin_q75_n",
+    "margin_max_n",
+    "wrench_thresholds_n",
+    "below_threshold",
+    "time_outside_set_median_s",
+)
 
 
 def success_counts(
@@ -46,8 +66,14 @@ def success_counts(
     return table
 
 
-def success_markdown(rows: Sequence[Row], robots: Sequence[str], conditions: Sequence[str]) -> str:
-    """The paper's success table (conditions × robots), then failures by reason."""
+def success_markdown(
+    rows: Sequence[Row],
+    robots: Sequence[str],
+    conditions: Sequence[str],
+    margins_figure: str | None = None,
+) -> str:
+    """The paper's success table (conditions × robots), the margins figure when given (its
+    file name), failures by reason, then plan modifications and wrench margins."""
     table = success_counts(rows, robots, conditions)
     lines = [
         "## Successful trials",
@@ -64,11 +90,22 @@ def success_markdown(rows: Sequence[Row], robots: Sequence[str], conditions: Seq
                 f"{cell['succeeded']}/{cell['trials']} ({rate:.0f} %)" if cell["trials"] else "–"
             )
         lines.append(f"| {c} | " + " | ".join(cells) + " |")
+    if margins_figure:
+        lines += ["", f"![Minimum wrench margin per condition]({margins_figure})"]
+    lines += ["", *_failure_lines(table, robots, conditions), ""]
+    lines += stability_markdown(stability_summaries(rows, robots, conditions), robots, conditions)
+    return "\n".join(lines)
+
+
+def _failure_lines(
+    table: Mapping[tuple[str, str], Mapping[str, Any]],
+    robots: Sequence[str],
+    conditions: Sequence[str],
+) -> list[str]:
     reasons = failure_reasons_found(table)
-    lines += ["", "## Failures by reason", ""]
+    lines = ["## Failures by reason", ""]
     if not reasons:
-        lines.append("No trial failed.")
-        return "\n".join(lines) + "\n"
+        return [*lines, "No trial failed."]
     lines += [
         "| robot | condition | failed | " + " | ".join(reasons) + " |",
         "|---|---|---:|" + "---:|" * len(reasons),
@@ -79,7 +116,7 @@ def success_markdown(rows: Sequence[Row], robots: Sequence[str], conditions: Seq
             failed = cell["trials"] - cell["succeeded"]
             counts = " | ".join(str(cell["reasons"].get(k, 0)) for k in reasons)
             lines.append(f"| {r} | {c} | {failed} | {counts} |")
-    return "\n".join(lines) + "\n"
+    return lines
 
 
 def failure_reasons_found(table: Mapping[tuple[str, str], Mapping[str, Any]]) -> list[str]:
@@ -93,8 +130,10 @@ def failure_reasons_found(table: Mapping[tuple[str, str], Mapping[str, Any]]) ->
 def write_success_csv(
     path: Path, rows: Sequence[Row], robots: Sequence[str], conditions: Sequence[str]
 ) -> Path:
-    """``success.csv``: one line per (robot, condition), a column per failure reason."""
+    """``success.csv``: one line per (robot, condition): counts, plan modifications, the
+    minimum wrench margin's distribution [N], then a column per failure reason."""
     table = success_counts(rows, robots, conditions)
+    stability = stability_summaries(rows, robots, conditions)
     extra = [k for k in failure_reasons_found(table) if k not in FAILURE_REASONS]
     reasons = list(FAILURE_REASONS) + extra
     with path.open("w", newline="", encoding="utf-8") as f:
@@ -106,6 +145,7 @@ def write_success_csv(
                 "trials",
                 "succeeded",
                 "success_rate",
+                *STABILITY_CSV_COLUMNS,
                 *(f"failed_{k}" for k in reasons),
             ]
         )
@@ -120,10 +160,27 @@ def write_success_csv(
                         cell["trials"],
                         cell["succeeded"],
                         _num(rate),
+                        *_stability_cells(stability[(r, c)]),
                         *(cell["reasons"].get(k, 0) for k in reasons),
                     ]
                 )
     return path
+
+
+def _stability_cells(s: StabilitySummary) -> list[Any]:
+    """The STABILITY_CSV_COLUMNS of one (robot, condition)."""
+    margins = [s.margin_quantile(q) for q in (0.0, 0.25, 0.5, 0.75, 1.0)]
+    thresholds = ";".join(repr(t) for t in s.thresholds_n)
+    return [
+        s.modification_known,
+        s.modified,
+        _num(s.modified_share),
+        len(s.margins_n),
+        *(_num(m) for m in margins),
+        thresholds,
+        s.below_threshold,
+        _num(s.median_time_outside_s),
+    ]
 
 
 def write_stats_csv(path: Path, comparisons: Sequence[PairedComparison]) -> Path:
