@@ -5,14 +5,18 @@ tight) times a per-(condition, metric) effect, plus a little per-trial noise; ab
 trial in six fails. Everything derives from (robot, condition, course seed, study seed).
 About one trial in three used a modified plan (one ``ik_failure`` modification); the
 minimum wrench margin is spread over [MARGIN_LOW_N, MARGIN_HIGH_N).
-:func:`old_fake_trial` returns a result as it was before the stability fields existed.
+:func:`old_fake_trial` returns a result as it was before the stability fields existed,
+:func:`write_v1_ledger` writes a ledger as it was then (schema version 1).
 """
 
 from __future__ import annotations
 
 import hashlib
+import json
 import os
+import sqlite3
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -121,3 +125,57 @@ def raising_trial(job: dict) -> dict:
     if job["course_seed"] == 2:
         os._exit(3)
     return fake_trial(job)
+
+
+#: The version-1 table exactly as microgait wrote it (before the stability columns).
+V1_COLUMNS: dict[str, str] = {
+    "key": "TEXT PRIMARY KEY",
+    "robot": "TEXT NOT NULL",
+    "condition": "TEXT NOT NULL",
+    "course_seed": "INTEGER NOT NULL",
+    "study_seed": "INTEGER NOT NULL",
+    "success": "INTEGER NOT NULL",
+    "failure_reason": "TEXT",
+    "failure_detail": "TEXT",
+    "distance_m": "REAL",
+    "traversal_time_s": "REAL",
+    "strides": "INTEGER",
+    "sim_steps": "INTEGER",
+    "wall_time_s": "REAL",
+    **{name: "REAL" for name in METRIC_NAMES},
+    "result_json": "TEXT NOT NULL",
+    "created_at": "TEXT NOT NULL",
+}
+
+
+def write_v1_ledger(path: Path, results: list[tuple[dict, dict]]) -> None:
+    """A version-1 ledger holding ``(job, result)`` pairs (keys ``k0``, ``k1``, ...), written
+    as microgait wrote it before the stability columns."""
+    conn = sqlite3.connect(path)
+    conn.execute(
+        "CREATE TABLE trials (" + ", ".join(f"{k} {v}" for k, v in V1_COLUMNS.items()) + ")"
+    )
+    for i, (job, result) in enumerate(results):
+        metrics = result["metrics"]
+        row = {
+            "key": f"k{i}",
+            "robot": job["robot_name"],
+            "condition": job["condition"],
+            "course_seed": job["course_seed"],
+            "study_seed": job["study_seed"],
+            "success": int(result["success"]),
+            "failure_reason": result["failure_reason"],
+            "failure_detail": result.get("failure_detail"),
+            **{k: result.get(k) for k in ("distance_m", "traversal_time_s", "strides")},
+            **{k: result.get(k) for k in ("sim_steps", "wall_time_s")},
+            **{name: metrics.get(name) for name in METRIC_NAMES},
+            "result_json": json.dumps(result, sort_keys=True),
+            "created_at": "2026-01-01T00:00:00+00:00",
+        }
+        conn.execute(
+            f"INSERT INTO trials ({', '.join(row)}) VALUES ({', '.join('?' for _ in row)})",
+            list(row.values()),
+        )
+    conn.execute("PRAGMA user_version=1")
+    conn.commit()
+    conn.close()

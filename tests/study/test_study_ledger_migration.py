@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import json
 import sqlite3
 from pathlib import Path
 
 import pytest
-from study_fakes import fake_trial, old_fake_trial
+from study_fakes import V1_COLUMNS, fake_trial, old_fake_trial, write_v1_ledger
 
 from microgait.errors import ConfigError
 from microgait.study.config import apply_overrides, default_study
@@ -16,67 +15,14 @@ from microgait.study.ledger import FLAT_COLUMNS, SCHEMA_VERSION, Ledger, ledger_
 from microgait.study.results import (
     DERIVED_COLUMNS,
     FAILURE_REASONS,
-    METRIC_NAMES,
     error_result,
     normalize_result,
 )
-
-#: The version-1 table exactly as microgait wrote it (before the stability columns).
-V1_COLUMNS: dict[str, str] = {
-    "key": "TEXT PRIMARY KEY",
-    "robot": "TEXT NOT NULL",
-    "condition": "TEXT NOT NULL",
-    "course_seed": "INTEGER NOT NULL",
-    "study_seed": "INTEGER NOT NULL",
-    "success": "INTEGER NOT NULL",
-    "failure_reason": "TEXT",
-    "failure_detail": "TEXT",
-    "distance_m": "REAL",
-    "traversal_time_s": "REAL",
-    "strides": "INTEGER",
-    "sim_steps": "INTEGER",
-    "wall_time_s": "REAL",
-    **{name: "REAL" for name in METRIC_NAMES},
-    "result_json": "TEXT NOT NULL",
-    "created_at": "TEXT NOT NULL",
-}
 
 
 @pytest.fixture(scope="module")
 def jobs() -> list[dict]:
     return expand_jobs(apply_overrides(default_study(), conditions="baseline", courses="0:4"))
-
-
-def write_v1_ledger(path: Path, results: list[tuple[dict, dict]]) -> None:
-    """A version-1 ledger holding ``(job, result)`` pairs, written as version 1 wrote it."""
-    conn = sqlite3.connect(path)
-    conn.execute(
-        "CREATE TABLE trials (" + ", ".join(f"{k} {v}" for k, v in V1_COLUMNS.items()) + ")"
-    )
-    for i, (job, result) in enumerate(results):
-        metrics = result["metrics"]
-        row = {
-            "key": f"k{i}",
-            "robot": job["robot_name"],
-            "condition": job["condition"],
-            "course_seed": job["course_seed"],
-            "study_seed": job["study_seed"],
-            "success": int(result["success"]),
-            "failure_reason": result["failure_reason"],
-            "failure_detail": result.get("failure_detail"),
-            **{k: result.get(k) for k in ("distance_m", "traversal_time_s", "strides")},
-            **{k: result.get(k) for k in ("sim_steps", "wall_time_s")},
-            **{name: metrics.get(name) for name in METRIC_NAMES},
-            "result_json": json.dumps(result, sort_keys=True),
-            "created_at": "2026-01-01T00:00:00+00:00",
-        }
-        conn.execute(
-            f"INSERT INTO trials ({', '.join(row)}) VALUES ({', '.join('?' for _ in row)})",
-            list(row.values()),
-        )
-    conn.execute("PRAGMA user_version=1")
-    conn.commit()
-    conn.close()
 
 
 def v1_results(jobs: list[dict]) -> list[tuple[dict, dict]]:

@@ -12,6 +12,7 @@ from study_fakes import EFFECTS, fake_trial
 
 from microgait.errors import ConfigError
 from microgait.study.config import apply_overrides, default_study
+from microgait.study.corrections import benjamini_hochberg, holm
 from microgait.study.executors import SerialExecutor
 from microgait.study.figures import GREY, clip_limit, write_heatmap
 from microgait.study.ledger import Ledger, ledger_path
@@ -29,6 +30,7 @@ REPORT_FILES = {
     "heatmap_ypp.png",
     "heatmap_rpp.png",
     "heatmap_morphology.png",
+    "margins.png",
     "trials.csv",
     "report.md",
 }
@@ -95,6 +97,13 @@ def test_stats_csv(study_dir: Path) -> None:
         if row["comparison"] == "gait" and EFFECTS[row["variant"]] != 0.0:
             assert float(row["pct_change"]) == pytest.approx(100 * EFFECTS[row["variant"]], abs=3.0)
             assert float(row["p"]) < 0.05
+    # adjusted over the whole table as one family; the CI brackets the change
+    p = np.array([float(r["p"]) for r in table])
+    np.testing.assert_allclose([float(r["p_holm"]) for r in table], holm(p), rtol=1e-12)
+    np.testing.assert_allclose([float(r["q_bh"]) for r in table], benjamini_hochberg(p), rtol=1e-12)
+    for row in table:
+        low, pct, high = (float(row[k]) for k in ("pct_ci_low", "pct_change", "pct_ci_high"))
+        assert low < pct < high or np.isnan(float(row["p"])), row
 
 
 def colour_classes(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
