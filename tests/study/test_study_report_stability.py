@@ -66,7 +66,8 @@ def test_success_csv_stability_columns(study_dir: Path, rows: list[dict]) -> Non
             r for r in rows if (r["robot"], r["condition"]) == (entry["robot"], entry["condition"])
         ]
         margins = np.array([r["min_wrench_margin_n"] for r in mine])
-        threshold = TIGHT_THRESHOLD_N if entry["condition"] == "tight" else 130.0
+        default = GaitParams().wrench_residual_threshold_n
+        threshold = TIGHT_THRESHOLD_N if entry["condition"] == "tight" else default
         assert int(entry["modification_known"]) == len(mine) == N_COURSES
         assert int(entry["modified"]) == sum(r["n_modifications"] > 0 for r in mine)
         assert float(entry["modified_share"]) == pytest.approx(int(entry["modified"]) / N_COURSES)
