@@ -81,6 +81,23 @@ def test_success_csv_stability_columns(study_dir: Path, rows: list[dict]) -> Non
     assert below_somewhere > 0  # the tight threshold bites on some fake trials
 
 
+def test_trials_csv_carries_the_stability_columns(study_dir: Path) -> None:
+    trials = read_csv(study_dir / "trials.csv")
+    assert len(trials) == 2 * 3 * N_COURSES
+    jobs = {
+        (j["robot_name"], j["condition"], j["course_seed"]): j
+        for j in expand_jobs(study_from_dict(STUDY))
+    }
+    for entry in trials:
+        job = jobs[(entry["robot"], entry["condition"], int(entry["course_seed"]))]
+        expected = normalize_result(job, fake_trial(job))
+        assert int(entry["n_modifications"]) == len(expected["modifications"])
+        assert float(entry["min_wrench_margin_n"]) == expected["min_wrench_margin_n"]
+        assert float(entry["wrench_threshold_n"]) == expected["wrench_threshold_n"]
+        assert float(entry["time_outside_set_s"]) == expected["time_outside_set_s"]
+        assert entry["nominal_failure"] == (expected["nominal_failure"] or "")
+
+
 def test_stability_table_in_the_report(study_dir: Path, rows: list[dict]) -> None:
     text = (study_dir / "report.md").read_text()
     assert "### Plan modifications and wrench margins" in text

@@ -3,8 +3,9 @@
 Modules, in data-flow order: ``config`` (study definition as data), ``jobs`` (expansion
 into trial jobs, content-hash keys, seeds), ``results`` (the result record), ``executors``
 (where trials run), ``ledger`` (SQLite record of finished trials), ``runner`` (the
-campaign), ``stats`` (paired t-tests), ``figures`` (heatmaps), ``report`` (tables and
-``report.md``). Names are imported on first use, so worker processes stay light.
+campaign), ``stats`` (paired t-tests), ``corrections`` (Holm, Benjamini–Hochberg),
+``stability`` (plan modifications, wrench margins), ``figures`` (heatmaps, margins),
+``report`` (tables and ``report.md``). Names are imported on first use, so worker processes stay light.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ _EXPORTS = {
     "run_study": "runner",
     "StudySummary": "runner",
     "PairedComparison": "stats",
+    "Correction": "corrections",
     "write_report": "report",
 }
 
