@@ -180,6 +180,7 @@ class Ledger:
         return cursor.rowcount == 1
 
     def finished_keys(self) -> set[str]:
+        """The keys of every trial in the ledger."""
         return {r[0] for r in self._conn.execute("SELECT key FROM trials")}
 
     def __len__(self) -> int:
@@ -213,6 +214,7 @@ class Ledger:
         ]
 
     def close(self) -> None:
+        """Close the connection (every recorded trial is already committed)."""
         self._conn.close()
 
     def __enter__(self) -> Self:

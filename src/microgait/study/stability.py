@@ -56,6 +56,7 @@ class StabilitySummary:
 
     @property
     def median_time_outside_s(self) -> float:
+        """Median time outside the feasible set [s] (NaN without times)."""
         return float(np.median(self.times_outside_s)) if self.times_outside_s else math.nan
 
 

@@ -80,6 +80,7 @@ class PairedComparison:
         return math.isfinite(p) and p <= alpha
 
     def to_dict(self) -> dict[str, Any]:
+        """Every field by name (the ``stats.csv`` row)."""
         return asdict(self)
 
 

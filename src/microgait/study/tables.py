@@ -120,6 +120,8 @@ def _failure_lines(
 
 
 def failure_reasons_found(table: Mapping[tuple[str, str], Mapping[str, Any]]) -> list[str]:
+    """The failure reasons that occur in ``table``: known ones in FAILURE_REASONS order,
+    then unknown ones sorted."""
     found: Counter[str] = Counter()
     for cell in table.values():
         found.update(cell["reasons"])
