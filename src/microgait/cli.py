@@ -331,3 +331,77 @@ def bench(robot_name: str, repeats: int, no_parallel: bool, memory_trials: int, 
 
 if __name__ == "__main__":  # pragma: no cover
     main()
+
+
+@main.command("probe-monitor")
+@click.option("--probes", type=click.IntRange(min=1, max=100_000), default=200, show_default=True,
+              help="Number of probes (random stances and loads).")
+@click.option("--seed", callback=_seed, default="2", show_default=True,
+              help="Probe set seed (the defaults were calibrated on seed 1: use others to test).")
+@click.option("--robot", "robot_name", default="ypp,rpp", show_default=True,
+              help="Robot name or TOML file, or several separated by commas (--probes each).")
+@click.option("--workers", type=click.IntRange(min=1, max=256), default=1, show_default=True,
+              help="Processes that simulate probes.")
+@click.option("--calibrate", is_flag=True,
+              help="Fit the monitor's patch moment and deratings to these probes and print them.")
+@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
+              help="Monitor (gait) parameter overrides, e.g. monitor_contact_model=point.")
+@click.option("--plot", "plot_path", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Write the calibration plot (PNG).")
+@click.option("--json", "as_json", is_flag=True, help="Print the result as JSON.")
+def probe_monitor(probes: int, seed: int, robot_name: str, workers: int, calibrate: bool,
+                  overrides: tuple[str, ...], plot_path: Path | None, as_json: bool) -> None:
+    """Check the wrench monitor against simulated detachment (random stances, growing
+    external wrenches): agreement, false-safe and false-unsafe rates."""
+    from microgait.execution import monitor_probe as mp
+    from microgait.planning.gait import GaitParams, gait_from_dict, parse_set_option
+    from microgait.robots import load_robot
+
+    robots = [load_robot(name.strip()) for name in robot_name.split(",") if name.strip()]
+    if not robots:
+        raise ConfigError("--robot", "names no robot")
+    gait = gait_from_dict(parse_set_option(overrides)) if overrides else GaitParams()
+    if plot_path is not None:
+        _check_writable("--plot", plot_path)
+    runs = [(robot, mp.run_probes(robot, probes, seed, workers, gait)) for robot in robots]
+    if calibrate:
+        settings = mp.calibrate_many(runs)
+    else:
+        settings = mp.MonitorSettings.of(gait)
+    cases = [c for _, robot_cases in runs for c in robot_cases]
+    margins = [mp.probe_margin(c, settings, robot) for robot, rc in runs for c in rc]
+    result = mp.evaluate(cases, margins, settings.threshold_n)
+    result.update(
+        robot=",".join(r.name for r in robots), seed=seed, contact_model=settings.contact_model,
+        patch_moment_nm=settings.patch_moment_nm, derating=list(settings.derating),
+        calibrated=calibrate,
+    )
+    if plot_path is not None:
+        mp.calibration_plot(cases, margins, settings.threshold_n, str(plot_path))
+    if as_json:
+        click.echo(json.dumps(result))
+        return
+    click.echo(
+        f"{result['robot']}, seed {seed}: {result['n']} probes, {result['let_go']} let go in the "
+        f"simulation; agreement {result['agreement']:.3f}, false safe "
+        f"{result['false_safe_rate']:.3f}, false unsafe {result['false_unsafe_rate']:.3f}"
+    )
+    click.echo(
+        f"monitor: {settings.contact_model}, patch moment {settings.patch_moment_nm:g} N m, "
+        f"derating {', '.join(f'{k:g}' for k in settings.derating)} (2/3/4 grasps), "
+        f"threshold {settings.threshold_n:g} N"
+    )
+    for g, row in result["by_grasps"].items():
+        click.echo(f"  {g} grasps: {row['n']} probes, {row['let_go']} let go, agreement "
+                   f"{row['agreement']:.3f}, false safe {row['false_safe']}, false unsafe {row['false_unsafe']}")
+
+
+def _check_writable(flag: str, path: Path) -> None:
+    """A file the command will write: its folder exists and accepts files."""
+    import os
+
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise ConfigError(flag, f"folder {str(folder)!r} does not exist")
+    if not os.access(folder, os.W_OK):
+        raise ConfigError(flag, f"folder {str(folder)!r} is not writable")

@@ -19,10 +19,17 @@ Either condition pauses the task: the trial ends with ``grasp_lost`` or
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from microgait.robots.spec import RobotSpec
 from microgait.wrench import ContactModel, FeasibleWrenchSet
+from microgait.wrench.gripper_set import GripperWrenchSet
+
+if TYPE_CHECKING:
+    from microgait.planning.gait import GaitParams
 
 #: Proximity reading beyond the gripper surface at which a non-touching gripper counts as
 #: detached [m] (the rangefinder measures from the gripper centre).
@@ -78,37 +85,117 @@ def _longest_run(column: np.ndarray) -> int:
     return int((edges[1::2] - edges[::2]).max())
 
 
+@dataclass(frozen=True)
+class MonitorSettings:
+    """The wrench monitor's model: ``gripper`` (patch moments, derating) or ``point``."""
+
+    contact_model: str = "gripper"
+    patch_moment_nm: float = 0.0
+    #: load-sharing derating for 2, 3 and 4 or more engaged grippers
+    derating: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    threshold_n: float = 0.0
+
+    @classmethod
+    def of(cls, gait: GaitParams) -> MonitorSettings:
+        return cls(
+            gait.monitor_contact_model,
+            gait.monitor_patch_moment_nm,
+            (gait.monitor_derating_2, gait.monitor_derating_3, gait.monitor_derating_4),
+            gait.wrench_residual_threshold_n,
+        )
+
+    def derating_for(self, engaged: int) -> float:
+        """The derating of a stance with ``engaged`` engaged grippers (<= 2: the first)."""
+        return self.derating[min(max(engaged, 2), 4) - 2]
+
+
+def stance_wrench_set(
+    points: np.ndarray,
+    normals: np.ndarray,
+    engaged: np.ndarray,
+    reference: np.ndarray,
+    robot: RobotSpec,
+    settings: MonitorSettings,
+) -> FeasibleWrenchSet:
+    """The monitor's feasible set of a stance (world frame, torques about ``reference``).
+
+    Args:
+        points: (n, 3) contact points (gripper centre less its radius) [m].
+        normals: (n, 3) anchor normals.
+        engaged: (n,) the gripper's adhesion holds (else it only touches: friction cone).
+        reference: (3,) the point torques are taken about [m].
+        robot: the robot (gripper friction and capacity).
+        settings: the monitor's model (``gripper`` or ``point``).
+    """
+    g = robot.gripper
+    model = ContactModel(friction_coefficient=g.friction, grasp_force_n=g.grasp_force_n)
+    if settings.contact_model == "point":
+        return FeasibleWrenchSet(points[engaged], normals[engaged], model, reference=reference)
+    return GripperWrenchSet(
+        points, normals, model, engaged=engaged, patch_moment_nm=settings.patch_moment_nm,
+        derating=settings.derating_for(int(np.sum(engaged))), reference=reference,
+    )
+
+
 class WrenchMonitor:
     """The wrench condition W_motion in W_feasible (Eq. 1) for the current stance.
 
-    The feasible set is built in the world frame about the robot COM at the moment the
-    stance begins (a fixed point) and reused until the stance changes: a change of
-    coordinates, exact for the model. The motion wrench is moved to that point.
+    The stance set counts every gripper that touches a rail: an engaged grasp (adhesion
+    on) with the monitor's gripper model, a gripper that only touches (adhesion off after
+    the release, or not yet engaged) with the friction cone alone. The set is built in the
+    world frame about the robot COM at the moment the stance begins (a fixed point) and
+    reused until the stance changes: a change of coordinates, exact for the model. The
+    motion wrench is moved to that point.
+
+    Args:
+        robot: the robot (gripper model).
+        settings: the monitor's model and threshold (:class:`MonitorSettings`).
     """
 
-    def __init__(self, contact_model: ContactModel, residual_threshold_n: float, gripper_radius_m: float) -> None:
-        self.model = contact_model
-        self.threshold = residual_threshold_n
-        self.radius = gripper_radius_m
+    def __init__(self, robot: RobotSpec, settings: MonitorSettings) -> None:
+        self.robot = robot
+        self.settings = settings
+        self.threshold = settings.threshold_n
+        self.radius = robot.gripper.sphere_radius_m
         self._set: FeasibleWrenchSet | None = None
         self._key: tuple | None = None
         self._reference = np.zeros(3)
         self.last_margin = float("nan")
         self._last_wrench: list[float] | None = None  # of the last query in this stance
 
-    def margin(self, stance_key: tuple, contacts: dict, com: np.ndarray, wrench_world: np.ndarray) -> float:
-        """Fast margin [N] of the motion wrench (world, torque about the COM)."""
-        if self._set is None or stance_key != self._key:
-            points = np.array(
-                [contacts[n].position - self.radius * contacts[n].anchor.normal for n in stance_key]
-            )
-            normals = np.array([contacts[n].anchor.normal for n in stance_key])
-            self._reference = com.copy()
-            self._set = FeasibleWrenchSet(points, normals, self.model, reference=self._reference)
-            self._key = stance_key
-            self._last_wrench = None
+    def current(self, stance_key: tuple) -> bool:
+        """Whether the set of ``stance_key`` is the one built."""
+        return self._set is not None and stance_key == self._key
+
+    def rebuild(self, stance_key: tuple, contacts: dict[str, tuple[np.ndarray, np.ndarray, bool]],
+                com: np.ndarray) -> None:
+        """Build the set of a new stance.
+
+        Args:
+            stance_key: ((limb, engaged), ...) of the touching grippers.
+            contacts: per limb in the key: gripper centre (3,) [m], anchor normal (3,), engaged.
+            com: (3,) the robot COM now: the set's reference point [m].
+        """
+        names = [n for n, _ in stance_key]
+        centres = np.array([contacts[n][0] for n in names])
+        normals = np.array([contacts[n][1] for n in names])
+        engaged = np.array([contacts[n][2] for n in names], dtype=bool)
+        self._reference = com.copy()
+        self._set = stance_wrench_set(
+            centres - self.radius * normals, normals, engaged, self._reference, self.robot,
+            self.settings,
+        )
+        self._key = stance_key
+        self._last_wrench = None
+
+    def margin(self, com: np.ndarray, wrench_world: np.ndarray) -> float:
+        """Fast margin [N] of the motion wrench (world, torque about the COM) in the set
+        last built (-inf when the stance touches nothing it could hold with)."""
         wrench = self._at_reference(com, wrench_world)
-        self.last_margin = float(self._set.fast_margin(np.array(wrench)))
+        if self._set is None:
+            self.last_margin = -math.inf
+        else:
+            self.last_margin = float(self._set.fast_margin(np.array(wrench)))
         self._last_wrench = wrench
         return self.last_margin
 
@@ -133,7 +220,7 @@ class WrenchMonitor:
         already proves that the margin neither sets a new minimum nor fails Eq. (1), so
         its results are the same as with a query every chunk.
         """
-        if self._set is None or stance_key != self._key or self._last_wrench is None:
+        if not self.current(stance_key) or self._last_wrench is None:
             return -np.inf
         w, w0 = self._at_reference(com, wrench_world), self._last_wrench
         inv_l = 1.0 / self._set.characteristic_length_m

@@ -129,7 +129,9 @@ def initial_configuration(
         anchor = stance[limb.name]
         hip = base_pos + base_rot @ np.array(limb.mount_position_m)
         target = gripper_centre_at(anchor, robot, INITIAL_PRELOAD_M)
-        rot_world = grasp_frame(grasp_yaw, anchor, hip, base_rot[:, 0])
+        rot_world = grasp_frame(
+            grasp_yaw, anchor, hip, base_rot[:, 0], np.radians(robot.gripper.jaw_yaw_deg)
+        )
         ik = LimbIK(limb)
         result = ik.solve(base_rot.T @ (target - base_pos), base_rot.T @ rot_world)
         if not result.ok:

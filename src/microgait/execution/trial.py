@@ -28,7 +28,7 @@ from microgait.courses import generate_course
 from microgait.execution import kernel
 from microgait.execution.kernel import StepLoop
 from microgait.execution.collisions import CollisionWatch
-from microgait.execution.monitor import GraspMonitor, WrenchMonitor
+from microgait.execution.monitor import GraspMonitor, MonitorSettings, WrenchMonitor
 from microgait.execution.recorder import StrideRecorder
 from microgait.execution.scene import Scene, build_scene
 from microgait.metrics import MetricAccumulator
@@ -92,6 +92,10 @@ class TrialResult:
     params: dict[str, Any]
     metrics: dict[str, Any]
     min_wrench_margin_n: float = float("nan")
+    wrench_threshold_n: float = float("nan")
+    time_outside_set_s: float = 0.0
+    modifications: list[dict[str, Any]] = field(default_factory=list)
+    nominal_failure: str | None = None
     versions: dict[str, str] = field(default_factory=versions)
 
     def summary(self) -> str:
@@ -128,6 +132,10 @@ class TrialResult:
             "sim_steps": self.sim_steps,
             "wall_time_s": clean(float(self.wall_time_s)),
             "min_wrench_margin_n": clean(self.min_wrench_margin_n),
+            "wrench_threshold_n": clean(self.wrench_threshold_n),
+            "time_outside_set_s": clean(float(self.time_outside_set_s)),
+            "modifications": list(self.modifications),
+            "nominal_failure": self.nominal_failure,
             "params": self.params,
             "versions": self.versions,
             "metrics": {k: clean(v) for k, v in self.metrics.items()},
@@ -210,9 +218,12 @@ class TrialRunner:
             friction_coefficient=g.friction, grasp_force_n=g.grasp_force_n
         )
         self.grasp_monitor = GraspMonitor(len(robot.limbs), g.sphere_radius_m)
-        self.wrench_monitor = WrenchMonitor(
-            self.contact_model, gait.wrench_residual_threshold_n, g.sphere_radius_m
-        )
+        self.wrench_monitor = WrenchMonitor(robot, MonitorSettings.of(gait))
+        self.time_outside_s = 0.0
+        self.modifications: list[dict[str, Any]] = []
+        self.nominal_failure: str | None = None
+        # per limb: the anchors its gripper may touch this stride (held, targeted)
+        self._stride_anchors: list[tuple[Any, Any]] = []
         self.recorder = StrideRecorder(self.model, self.index, robot)
         self.collisions = CollisionWatch(self.model, robot, self.course)
         self.steps = 0
@@ -276,6 +287,12 @@ class TrialRunner:
                     plan = self.planner.plan(stance, wall0 + budget if budget is not None else None)
                 except PlanningFailure as failure:
                     raise _TrialEnd(failure.reason, failure.detail) from None
+                if plan.modifications:
+                    self.modifications += [
+                        m.at_stride(self.strides).to_dict() for m in plan.modifications
+                    ]
+                    if self.nominal_failure is None:
+                        self.nominal_failure = plan.nominal_failure
                 stance = self._execute(plan, stance, wall0)
                 self.strides += 1
                 if self._distance() >= self.options.traversal_m:
@@ -304,6 +321,10 @@ class TrialRunner:
             params=self.gait.to_dict(),
             metrics=self.metrics.result(traversal_time if success else None),
             min_wrench_margin_n=self.min_margin,
+            wrench_threshold_n=self.wrench_monitor.threshold,
+            time_outside_set_s=self.time_outside_s,
+            modifications=self.modifications,
+            nominal_failure=self.nominal_failure,
         )
 
     def _spline(self, plan: StridePlan, n_steps: int):
@@ -338,6 +359,9 @@ class TrialRunner:
         fb = 0
         next_feedback = feedback_steps[0] if feedback_steps else n_steps
         contacts = dict(stance.contacts)
+        self._stride_anchors = [
+            (contacts[name].anchor, plan.targets[name]) for name in self.robot.limb_names
+        ]
         for k, name in enumerate(self.robot.limb_names):
             self.collisions.allow(k, {contacts[name].anchor.id, plan.targets[name].id})
         for t0, t1, score in plan.configurations:
@@ -615,6 +639,34 @@ class TrialRunner:
             qd_des[s:end, cols] = new_qd + wbd[:n_h, None] * offset
             qdd_des[s:end, cols] = new_qdd + wbdd[:n_h, None] * offset
 
+    def _stance_key(self) -> tuple[tuple[str, bool], ...]:
+        """The touching grippers and whether each is engaged: a stance limb always (its
+        grasp monitor watches the touch), a swinging one while its touch sensor reads a
+        force, engaged when its adhesion is on."""
+        data, idx = self.data, self.index
+        key = []
+        for k, name in enumerate(self.robot.limb_names):
+            if self.stance_mask[k]:
+                key.append((name, True))
+            elif data.sensordata[idx.touch_adr[k]] > 0.0:
+                key.append((name, bool(data.ctrl[idx.adhesion[k]] > 0.0)))
+        return tuple(key)
+
+    def _stance_contacts(self, key, contacts) -> dict[str, tuple[np.ndarray, np.ndarray, bool]]:
+        """Gripper centre, anchor normal and engagement of every limb in ``key``."""
+        out = {}
+        for name, engaged in key:
+            k = self.robot.limb_names.index(name)
+            if self.stance_mask[k]:
+                c = contacts[name]
+                out[name] = (c.position, c.anchor.normal, True)
+                continue
+            centre = self.data.site_xpos[self.index.ee_site[k]].copy()
+            anchors = self._stride_anchors[k] if self._stride_anchors else (contacts[name].anchor,)
+            anchor = min(anchors, key=lambda a: float(np.linalg.norm(a.position - centre)))
+            out[name] = (centre, anchor.normal, engaged)
+        return out
+
     def _check_wrench(self, contacts, wrench_world: np.ndarray | None) -> None:
         """Eq. (1) for the current stance, in the world frame about the robot COM."""
         if wrench_world is None:
@@ -623,18 +675,23 @@ class TrialRunner:
             raise _TrialEnd("grasp_lost", "no limb is holding")
         data = self.data
         com = data.subtree_com[self.index.base_body]
-        names = tuple(n for n, m in zip(self.robot.limb_names, self.stance_mask) if m)
+        key = self._stance_key()
         monitor = self.wrench_monitor
         if not self.options.record_every:  # the time series records every exact margin
             # the query is skipped where a bound proves it would change nothing: no new
-            # minimum, no failure (a 1e-6 N slack covers the rounding of the bound)
-            bound = monitor.lower_bound(names, com, wrench_world) - 1e-6
-            if bound >= self.min_margin and bound >= -monitor.threshold:
+            # minimum, no failure, not outside the set (a 1e-6 N slack covers the
+            # rounding of the bound)
+            bound = monitor.lower_bound(key, com, wrench_world) - 1e-6
+            if bound >= self.min_margin and bound >= -monitor.threshold and bound >= 0.0:
                 return
-        margin = monitor.margin(names, contacts, com, wrench_world)
+        if not monitor.current(key):
+            monitor.rebuild(key, self._stance_contacts(key, contacts), com)
+        margin = monitor.margin(com, wrench_world)
         if margin < self.min_margin:
             self.min_margin = margin
-        if self.wrench_monitor.infeasible(margin):
+        if margin < 0.0:
+            self.time_outside_s += CHUNK_STEPS * self.dt
+        if monitor.infeasible(margin):
             raise _TrialEnd(
                 "wrench_infeasible", f"wrench residual {-margin:.1f} N at t={data.time:.3f} s"
             )

@@ -24,10 +24,17 @@ MAX_PLANNING_RATE_HZ = 1000.0
 #: Longest release or grasp stage [s] (a stage longer than this cannot fit a trial budget).
 MAX_STAGE_TIME_S = 10.0
 
+#: The wrench monitor's calibration (``microgait probe-monitor --calibrate``, seed 1,
+#: 200 probes per robot; docs/wrench.md): patch moment [N m], derating [-], threshold [N].
+MONITOR_PATCH_MOMENT_NM = 80.0
+MONITOR_DERATING = (0.25, 0.25, 0.3)
+MONITOR_THRESHOLD_N = 0.0
+
 # Numbers are strict: a bool or a string ("0.5") is a wrong type, not a number.
 PositiveFloat = Annotated[float, Strict(), Field(gt=0.0, allow_inf_nan=False)]
 NonNegFloat = Annotated[float, Strict(), Field(ge=0.0, allow_inf_nan=False)]
 Fraction = Annotated[float, Strict(), Field(ge=0.0, le=1.0, allow_inf_nan=False)]
+Derating = Annotated[float, Strict(), Field(gt=0.0, le=1.0, allow_inf_nan=False)]
 StageTime = Annotated[float, Strict(), Field(gt=0.0, le=MAX_STAGE_TIME_S, allow_inf_nan=False)]
 
 SwingOrderPolicy = Literal["opt", "amble", "trot"]
@@ -78,8 +85,15 @@ class GaitParams(BaseModel):
     """Inverse condition number below which a key-stage configuration is near-singular."""
     self_collision_margin_m: NonNegFloat = 0.01
     """Minimum clearance between limb (and base) capsules along a planned stride [m]."""
-    anchor_search_pairs: Annotated[int, Strict(), Field(ge=0, le=5)] = 2
-    """How many pairs before/after the nominal target the plan modification may try."""
+    repair_radius_m: Annotated[float, Strict(), Field(ge=0.0, le=2.0, allow_inf_nan=False)] = 0.15
+    """Plan modification: how far from a limb's nominal target point (its anchor's x plus
+    the stride length) an alternative target anchor may lie along the course [m]. 0.15 m
+    is half the nominal pair spacing: the tolerance the nominal target itself has, so a
+    refined target keeps the prescribed stride length as well as the nominal one does."""
+    repair_triggers: Literal["key_stage", "any"] = "key_stage"
+    """What triggers the plan modification's target refinement: "key_stage" (key-stage IK
+    failure or near-singularity, as the method states) or "any" (also rail clearance,
+    branch switches and predicted self-collision; the older, wider repair)."""
     planning_rate_hz: Annotated[
         float, Strict(), Field(gt=0.0, le=MAX_PLANNING_RATE_HZ, allow_inf_nan=False)
     ] = 50.0
@@ -88,9 +102,26 @@ class GaitParams(BaseModel):
     """Computed-torque proportional gain (inertia-scaled) [1/s^2]."""
     kd_per_s: PositiveFloat = 600.0
     """Computed-torque derivative gain (inertia-scaled) [1/s]."""
-    wrench_residual_threshold_n: NonNegFloat = 130.0
+    monitor_contact_model: Literal["gripper", "point"] = "gripper"
+    """The wrench monitor's feasible set: "gripper" (point contacts plus each engaged
+    gripper's patch moment, derated for load sharing: calibrated against simulated
+    detachment, ``microgait probe-monitor``) or "point" (the score's point-contact set)."""
+    monitor_patch_moment_nm: Annotated[
+        float, Strict(), Field(ge=0.0, le=1000.0, allow_inf_nan=False)
+    ] = MONITOR_PATCH_MOMENT_NM
+    """Moment capacity of an engaged gripper's contact patch in the monitor's set [N m]."""
+    monitor_derating_2: Derating = MONITOR_DERATING[0]
+    """Load-sharing derating of the monitor's set with two engaged grippers (or fewer) [-]."""
+    monitor_derating_3: Derating = MONITOR_DERATING[1]
+    """... with three engaged grippers [-]."""
+    monitor_derating_4: Derating = MONITOR_DERATING[2]
+    """... with four or more engaged grippers [-] (the set is scaled by the factor)."""
+    wrench_residual_threshold_n: Annotated[
+        float, Strict(), Field(ge=-1000.0, le=10000.0, allow_inf_nan=False)
+    ] = MONITOR_THRESHOLD_N
     """Stability threshold of the monitor: the trial stops when the motion-induced wrench
-    lies farther than this outside the feasible set (residual, normalized wrench space) [N]."""
+    lies farther than this outside the monitor's feasible set (residual, normalized wrench
+    space) [N]; negative: it must lie at least that deep inside."""
     score_w_a: NonNegFloat = 1.0 / 3.0
     score_w_s: NonNegFloat = 1.0 / 3.0
     score_w_b: NonNegFloat = 1.0 / 3.0
@@ -151,7 +182,7 @@ def condition_params(name: str, overrides: dict[str, Any] | None = None) -> Gait
 
 
 #: GaitParams fields that ``--set`` passes on as text, and those it reads as booleans.
-_TEXT_FIELDS = ("swing_order", "overlap", "grasp_yaw", "monitor_contact_model")
+_TEXT_FIELDS = ("swing_order", "overlap", "grasp_yaw", "monitor_contact_model", "repair_triggers")
 _BOOL_FIELDS = ("limb_collisions",)
 
 

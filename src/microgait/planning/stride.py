@@ -31,6 +31,12 @@ from microgait.planning.coordination import (
 )
 from microgait.planning.gait import GaitParams
 from microgait.planning.order_score import OrderScorer
+from microgait.planning.repair import (
+    Modification,
+    PlanProblem,
+    alternative_anchors,
+    order_name,
+)
 from microgait.planning.stride_goal import base_pose_from_contacts, grasp_frame
 from microgait.planning.swing import SwingPlan, plan_swing, swing_path_length, swing_path_points
 from microgait.robots.spec import RobotSpec
@@ -78,6 +84,7 @@ class StridePlan:
         score: duration-weighted contact configuration score of the stride.
         configurations: (t0, t1, score) of each contact configuration.
         modifications: what the plan modification module changed (empty: nominal).
+        nominal_failure: why the unmodified plan failed (None when it did not).
     """
 
     schedule: SwingSchedule
@@ -88,7 +95,8 @@ class StridePlan:
     q: np.ndarray
     score: float
     configurations: list[tuple[float, float, float]]
-    modifications: list[str] = field(default_factory=list)
+    modifications: list[Modification] = field(default_factory=list)
+    nominal_failure: str | None = None
 
     @property
     def duration_s(self) -> float:
@@ -126,6 +134,10 @@ _CLEARANCE_SAMPLES = 160
 MAX_TRANSIT_LIFT_M = 0.35
 
 
+def _target_key(targets: dict[str, Anchor]) -> tuple[tuple[str, int], ...]:
+    return tuple(sorted((name, anchor.id) for name, anchor in targets.items()))
+
+
 def _valid_assignment(robot: RobotSpec, targets: dict[str, Anchor]) -> bool:
     """Limbs on one side keep their front-to-back order and never share an anchor."""
     for side in ("left", "right"):
@@ -155,43 +167,16 @@ class StridePlanner:
         )
         self.orders = all_orders(self.limb_names)
         self.gripper_offset = robot.gripper.sphere_radius_m
+        self.jaw_yaw_rad = float(np.radians(robot.gripper.jaw_yaw_deg))
         self._deadline: float | None = None
-
-    # -- targets -----------------------------------------------------------------------
-    def _candidate_target_sets(
-        self, contacts: dict[str, LimbContact], nominal: dict[str, Anchor], failing: list[str]
-    ) -> list[tuple[dict[str, Anchor], str]]:
-        """Nearby anchors for the failing limbs (nearest first), one limb at a time."""
-        out = []
-        for limb_name in failing:
-            side = self.robot.limb(limb_name).side
-            current = contacts[limb_name].anchor.pair
-            base_pair = nominal[limb_name].pair
-            for delta in sorted(
-                (
-                    d
-                    for d in range(
-                        -self.gait.anchor_search_pairs, self.gait.anchor_search_pairs + 1
-                    )
-                    if d
-                ),
-                key=lambda d: (abs(d), -d),
-            ):
-                pair = base_pair + delta
-                if pair <= current or pair >= self.course.n_pairs:
-                    continue
-                anchor = self.course.anchor(pair, side)
-                if any(c.anchor.id == anchor.id for c in contacts.values()):
-                    continue  # held by another limb
-                targets = dict(nominal)
-                targets[limb_name] = anchor
-                if _valid_assignment(self.robot, targets):
-                    out.append((targets, f"{limb_name}: anchor pair {base_pair} -> {pair}"))
-        return out
 
     # -- plan --------------------------------------------------------------------------
     def plan(self, stance: StanceState, deadline: float | None = None) -> StridePlan:
-        """Plan the next stride from ``stance``.
+        """Plan the next stride from ``stance``, through the plan modification module.
+
+        The nominal plan (nominal targets; for ``opt`` the best-scored order) is tried
+        first; the module (:mod:`microgait.planning.repair`) then tries the other orders
+        (``opt`` only) and, on key-stage failures, nearby anchors of the failing limbs.
 
         Args:
             stance: where the stride starts.
@@ -199,40 +184,69 @@ class StridePlanner:
                 ``timeout`` failure (the trial's wall budget), or None.
 
         Raises:
-            PlanningFailure: no feasible plan among the candidate modifications, or the
-                deadline passed (reason ``timeout``).
+            PlanningFailure: no feasible plan among the candidate modifications
+                (``planning`` or, when predicted self-collision was the only problem,
+                ``self_collision``), or the deadline passed (``timeout``).
         """
         self._deadline = deadline
-        nominal = select_targets(
-            self.course, self.robot, stance.contacts, self.gait.stride_length_m
+        gait = self.gait
+        nominal = select_targets(self.course, self.robot, stance.contacts, gait.stride_length_m)
+        held = {c.anchor.id for c in stance.contacts.values()}
+        goal_x = {
+            n: float(stance.contacts[n].anchor.position[0]) + gait.stride_length_m
+            for n in self.limb_names
+        }
+        queue: list[tuple[dict[str, Anchor], list[Modification]]] = [(nominal, [])]
+        seen = {_target_key(nominal)}
+        problems: list[tuple[PlanProblem, str, str]] = []
+        nominal_failure: str | None = None
+        while queue:
+            targets, mods = queue.pop(0)
+            if not _valid_assignment(self.robot, targets):
+                continue
+            result = self._plan_targets(stance, targets, mods)
+            if isinstance(result, StridePlan):
+                result.nominal_failure = nominal_failure
+                return result
+            if nominal_failure is None and problems == []:
+                kind, limb, text = result[0]
+                nominal_failure = f"{kind.value}: {text}"
+            problems += result
+            # key-stage failures trigger target refinement of the failing limbs
+            for kind, limb, _ in result:
+                if not (kind.triggers_modification or gait.repair_triggers == "any"):
+                    continue
+                current = stance.contacts[limb].anchor
+                for anchor in alternative_anchors(
+                    self.course, self.robot, limb, current, targets[limb], goal_x[limb],
+                    gait.repair_radius_m, held,
+                ):
+                    changed = {**targets, limb: anchor}
+                    key = _target_key(changed)
+                    if key in seen:
+                        continue
+                    seen.add(key)
+                    mod = Modification(-1, limb, kind.value, targets[limb].id, anchor.id)
+                    queue.append((changed, [*mods, mod]))
+        kinds = Counter(kind.value for kind, _, _ in problems)
+        reason = "self_collision" if kinds and set(kinds) == {"self_collision"} else "planning"
+        tried = len(seen)
+        texts = "; ".join(text for _, _, text in problems[:3]) or "no candidate plan"
+        raise PlanningFailure(
+            reason,
+            f"no feasible stride after {tried} target set(s) "
+            f"({', '.join(f'{k} {v}' for k, v in kinds.items())}): {texts}",
         )
-        failures: Counter[str] = Counter()
-        failing_limbs: Counter[str] = Counter()
-        queue: list[tuple[dict[str, Anchor], list[str]]] = []
-        if _valid_assignment(self.robot, nominal):
-            queue.append((nominal, []))
-        tried_alternatives = False
-        details: list[str] = []
-        while True:
-            while queue:
-                targets, mods = queue.pop(0)
-                result = self._plan_targets(stance, targets, mods, failures, failing_limbs, details)
-                if result is not None:
-                    return result
-            if tried_alternatives:
-                break
-            tried_alternatives = True
-            order = [l for l, _ in failing_limbs.most_common()] or list(self.limb_names)
-            queue = [
-                (t, [m]) for t, m in self._candidate_target_sets(stance.contacts, nominal, order)
-            ]
-        reason = (
-            "self_collision" if failures and set(failures) == {"self_collision"} else "planning"
-        )
-        detail = "; ".join(details[:3]) if details else "no candidate"
-        raise PlanningFailure(reason, f"no feasible stride ({dict(failures)}): {detail}")
 
-    def _plan_targets(self, stance, targets, mods, failures, failing_limbs, details):
+    def _plan_targets(
+        self, stance: StanceState, targets: dict[str, Anchor], mods: list[Modification]
+    ) -> StridePlan | list[tuple[PlanProblem, str, str]]:
+        """The plan for one target set (over its candidate orders), or its problems.
+
+        Returns:
+            A feasible :class:`StridePlan` (its ``modifications`` = ``mods`` plus an order
+            change), or the problems (kind, limb, text) of every order tried.
+        """
         gait = self.gait
         points = np.array([targets[n].position for n in self.limb_names])
         sides = [l.side for l in self.robot.limbs]
@@ -241,38 +255,35 @@ class StridePlanner:
         base_duration = TrapezoidProfile.duration_for(
             distance, gait.max_base_speed_m_s, gait.base_blend_fraction
         )
-        target_poses = {}
-        lengths = {}
-        lifts = {}
+        target_poses: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        lengths: dict[str, float] = {}
+        lifts: dict[str, float] = {}
         for name in self.limb_names:
             anchor = targets[name]
             hip_goal = goal_p + goal_R @ self.hips[name]
-            R_t = grasp_frame(gait.grasp_yaw, anchor, hip_goal, goal_R[:, 0])
+            R_t = grasp_frame(gait.grasp_yaw, anchor, hip_goal, goal_R[:, 0], self.jaw_yaw_rad)
             p_t = anchor.position + anchor.normal * self.gripper_offset
             target_poses[name] = (p_t, R_t)
             c = stance.contacts[name]
             lift, clearance = self._rail_safe_lift(c, anchor, p_t, R_t)
             if clearance < 0.0:
-                failures["planning"] += 1
-                failing_limbs[name] += 1
-                details.append(
+                return [(
+                    PlanProblem.RAIL_CLEARANCE, name,
                     f"limb {name}: its swing to anchor {anchor.id} passes through a handrail "
-                    f"({clearance * 1000:.0f} mm) even with the largest transit lift"
-                )
-                return None
+                    f"({clearance * 1000:.0f} mm) even with the largest transit lift",
+                )]
             lifts[name] = lift
             lengths[name] = swing_path_length(
                 c.position, c.rotation, p_t, R_t, gait.swing_clearance_m, lift,
                 gait.approach_preload_m,
             )
-        base_for = lambda duration: BaseTrajectory(  # noqa: E731
-            stance.base_position,
-            stance.base_rotation,
-            goal_p,
-            goal_R,
-            duration,
-            gait.base_blend_fraction,
-        )
+
+        def base_for(duration: float) -> BaseTrajectory:
+            return BaseTrajectory(
+                stance.base_position, stance.base_rotation, goal_p, goal_R, duration,
+                gait.base_blend_fraction,
+            )
+
         score_args = (stance, targets, target_poses, lengths, lifts, base_for, base_duration)
         self.last_order_scores = None
         if self.fixed_order is not None:
@@ -282,61 +293,62 @@ class StridePlanner:
             self.last_order_scores = dict(zip(self.orders, scores))
             ranked = sorted(range(len(self.orders)), key=lambda i: -scores[i])
             orders = [self.orders[i] for i in ranked]
+        problems: list[tuple[PlanProblem, str, str]] = []
         for order in orders:
             if self._deadline is not None and time.perf_counter() > self._deadline:
                 raise PlanningFailure("timeout", "wall-time budget exceeded while planning")
-            schedule = build_schedule(order, lengths, gait, base_duration)
-            base = base_for(schedule.stride_duration_s)
-            swings = {}
-            for name in self.limb_names:
-                c = stance.contacts[name]
-                p_t, R_t = target_poses[name]
-                start, end = schedule.swing_window(name)
-                swings[name] = plan_swing(
-                    c.position,
-                    c.rotation,
-                    p_t,
-                    R_t,
-                    clearance_m=gait.swing_clearance_m,
-                    lift_m=lifts[name],
-                    preload_m=gait.approach_preload_m,
-                    release_time_s=gait.release_time_s,
-                    grasp_time_s=gait.grasp_time_s,
-                    swing_duration_s=end - start,
-                )
-            problem = self._key_stage_problem(stance, schedule, base, swings, target_poses)
-            if problem is None:
-                times, q, problem = self._whole_body_ik(
-                    stance, schedule, base, swings, target_poses
-                )
-            if problem is not None:
-                kind, limb, text = problem
-                failures[kind] += 1
-                failing_limbs[limb] += 1
-                details.append(f"order {'-'.join(order)}: {text}")
-                continue
-            report = self.collision.check(q.reshape(len(times), len(self.limb_names), 6))
-            if not report.ok:
-                failures["self_collision"] += 1
-                details.append(
-                    f"order {'-'.join(order)}: self-collision {report.worst_pair} "
-                    f"({report.min_clearance_m * 1000:.0f} mm)"
-                )
-                continue
-            score, configs = self.scorer.stride_score(schedule, stance, targets, base, swings)
-            return StridePlan(
-                schedule,
-                base,
-                swings,
-                targets,
-                times,
-                q,
-                score,
-                configs,
-                modifications=list(mods)
-                + ([f"swing order -> {'-'.join(order)}"] if order != orders[0] else []),
+            plan_or_problem = self._plan_order(
+                stance, targets, order, lengths, lifts, target_poses, base_for, base_duration
             )
-        return None
+            if isinstance(plan_or_problem, StridePlan):
+                plan = plan_or_problem
+                plan.modifications = list(mods)
+                if order != orders[0]:
+                    kind, limb, _ = problems[0]
+                    plan.modifications.append(Modification(
+                        -1, limb, kind.value, from_order=order_name(orders[0]),
+                        to_order=order_name(order),
+                    ))
+                return plan
+            kind, limb, text = plan_or_problem
+            problems.append((kind, limb, f"order {order_name(order)}: {text}"))
+        return problems
+
+    def _plan_order(self, stance, targets, order, lengths, lifts, target_poses, base_for,
+                    base_duration) -> StridePlan | tuple[PlanProblem, str, str]:
+        """The stride for one target set and one swing order, or its first problem."""
+        gait = self.gait
+        schedule = build_schedule(order, lengths, gait, base_duration)
+        base = base_for(schedule.stride_duration_s)
+        swings = {}
+        for name in self.limb_names:
+            c = stance.contacts[name]
+            p_t, R_t = target_poses[name]
+            start, end = schedule.swing_window(name)
+            swings[name] = plan_swing(
+                c.position, c.rotation, p_t, R_t,
+                clearance_m=gait.swing_clearance_m,
+                lift_m=lifts[name],
+                preload_m=gait.approach_preload_m,
+                release_time_s=gait.release_time_s,
+                grasp_time_s=gait.grasp_time_s,
+                swing_duration_s=end - start,
+            )
+        problem = self._key_stage_problem(stance, schedule, base, swings, target_poses)
+        if problem is not None:
+            return problem
+        times, q, problem = self._whole_body_ik(stance, schedule, base, swings, target_poses)
+        if problem is not None:
+            return problem
+        report = self.collision.check(q.reshape(len(times), len(self.limb_names), 6))
+        if not report.ok:
+            limb = str(report.worst_pair[0]).split(".")[0] if report.worst_pair else ""
+            return (
+                PlanProblem.SELF_COLLISION, limb,
+                f"self-collision {report.worst_pair} ({report.min_clearance_m * 1000:.0f} mm)",
+            )
+        score, configs = self.scorer.stride_score(schedule, stance, targets, base, swings)
+        return StridePlan(schedule, base, swings, targets, times, q, score, configs)
 
     # -- handrail clearance -------------------------------------------------------------
     def _rail_safe_lift(self, contact: LimbContact, target: Anchor, p_t, R_t) -> tuple[float, float]:
@@ -450,11 +462,14 @@ class StridePlanner:
         )
         if failure is not None:
             i, limb, why = failure
-            return "planning", limb, f"limb {limb} {why} at t={times[i]:.2f} s"
+            return PlanProblem.IK_FAILURE, limb, f"limb {limb} {why} at t={times[i]:.2f} s"
         for name, cond in conds.items():
             if (cond < self.gait.singularity_threshold).any():
                 i = int(np.argmin(cond))
-                return "planning", name, f"limb {name} near-singular at t={times[i]:.2f} s"
+                return (
+                    PlanProblem.NEAR_SINGULAR, name,
+                    f"limb {name} near-singular at t={times[i]:.2f} s (key stage)",
+                )
         return None
 
     def _whole_body_ik(self, stance, schedule, base, swings, target_poses):
@@ -464,5 +479,6 @@ class StridePlanner:
         q, failure, _ = self._solve_all(times, base, stance, schedule, swings, target_poses, False)
         if failure is not None:
             i, limb, why = failure
-            return times, q, ("planning", limb, f"limb {limb} {why} at t={times[i]:.2f} s")
+            kind = PlanProblem.BRANCH_SWITCH if why == "IK branch switch" else PlanProblem.IK_FAILURE
+            return times, q, (kind, limb, f"limb {limb} {why} at t={times[i]:.2f} s (between key stages)")
         return times, q, None

@@ -78,7 +78,9 @@ GRASP_YAW_RULES = ("anchor", "free")
 _HALF_TURN_Z = np.diag([-1.0, -1.0, 1.0])
 
 
-def grasp_rotation(anchor: "Anchor", heading_world: np.ndarray) -> np.ndarray:
+def grasp_rotation(
+    anchor: "Anchor", heading_world: np.ndarray, jaw_yaw_rad: float = 0.0
+) -> np.ndarray:
     """Tool frame for grasping ``anchor``: the anchor's full 6D frame ("full 6D limb
     manipulation", methods.tex), or that frame turned half a turn about the contact normal.
 
@@ -86,17 +88,26 @@ def grasp_rotation(anchor: "Anchor", heading_world: np.ndarray) -> np.ndarray:
     x-axis points along ``heading_world`` (the base heading) is chosen, so consecutive
     grasps of rails that run along the course keep the wrist near one configuration.
 
+    The gripper's jaw frame is the wrist flange's turned by ``jaw_yaw_rad`` about the tool
+    z-axis (``GripperSpec.jaw_yaw_deg``); the flange (tool) frame returned is the one that
+    puts the jaw frame on the anchor frame.
+
     Args:
         anchor: the anchor to grasp.
         heading_world: (3,) the base's forward direction in the world.
+        jaw_yaw_rad: the gripper's jaw angle from the wrist roll axis [rad].
 
     Returns:
-        (3, 3) rotation of the tool frame in the world (columns x, y, z; z = normal).
+        (3, 3) rotation of the tool (flange) frame in the world (columns x, y, z; z =
+        normal).
     """
-    rotation = anchor.rotation
-    if float(rotation[:, 0] @ heading_world) < 0.0:
-        return rotation @ _HALF_TURN_Z
-    return np.array(rotation)
+    jaw = anchor.rotation
+    if float(jaw[:, 0] @ heading_world) < 0.0:
+        jaw = jaw @ _HALF_TURN_Z
+    if jaw_yaw_rad == 0.0:
+        return np.array(jaw)
+    c, s = np.cos(jaw_yaw_rad), np.sin(jaw_yaw_rad)
+    return jaw @ np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])  # jaw @ Rz(-yaw)
 
 
 def grasp_rotation_free_yaw(anchor: "Anchor", hip_world: np.ndarray) -> np.ndarray:
@@ -113,9 +124,13 @@ def grasp_rotation_free_yaw(anchor: "Anchor", hip_world: np.ndarray) -> np.ndarr
 
 
 def grasp_frame(
-    rule: str, anchor: "Anchor", hip_world: np.ndarray, heading_world: np.ndarray
+    rule: str,
+    anchor: "Anchor",
+    hip_world: np.ndarray,
+    heading_world: np.ndarray,
+    jaw_yaw_rad: float = 0.0,
 ) -> np.ndarray:
     """The tool frame for ``anchor`` under a ``GaitParams.grasp_yaw`` rule."""
     if rule == "free":
         return grasp_rotation_free_yaw(anchor, hip_world)
-    return grasp_rotation(anchor, heading_world)
+    return grasp_rotation(anchor, heading_world, jaw_yaw_rad)

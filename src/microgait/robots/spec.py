@@ -131,6 +131,10 @@ class GripperSpec(_Frozen):
     """Maximum grasping (adhesion) force [N]."""
     friction: PositiveFloat = 1.0
     """Sliding friction coefficient of gripper-rail contacts [-]."""
+    jaw_yaw_deg: Annotated[float, Strict(), Field(ge=-180.0, le=180.0, allow_inf_nan=False)] = 0.0
+    """Angle of the gripper's jaw axis (the axis a grasp aligns with the rail) from the wrist
+    roll axis, about the tool z-axis [deg]. The simulated gripper is symmetric under
+    quarter turns, so this fixes only which flange orientation a 6D grasp asks for."""
 
     @property
     def mass_kg(self) -> float:

@@ -1,0 +1,348 @@
+"""Calibrate the wrench monitor against simulated detachment (``microgait probe-monitor``).
+
+One probe: a random course and start posture, a random subset of 2, 3 or 4 limbs holding
+their anchors (the others released and lifted clear), the computed-torque controller
+holding the posture, and an external wrench on the base that grows along a random
+direction of the normalized wrench space ``(f, tau / L)`` to a random final size
+(log-uniform) over :data:`RAMP_S`, then holds it for :data:`HOLD_S` (a load beyond the
+stance's capacity keeps accelerating the robot in the hold, so the outcome does not
+hinge on how fast the load grew). The simulation says whether the stance held it:
+
+* **let go**: a holding gripper moved more than :data:`SLIP_M` from where it held, lost
+  touch for :data:`LOST_STEPS` steps, or the base was carried more than
+  :data:`BASE_DRIFT_M` / :data:`BASE_TILT_RAD` away (the contacts did not supply the
+  wrench, so the robot accelerated away);
+* **held**: none of these by the end of the hold.
+
+The monitor's verdict on the same wrench: held (quasi-statically) the contacts must
+supply ``-W_ext`` (torque about the robot COM); the verdict is "inside" when the margin
+of that wrench in the stance's feasible set is at least ``-threshold``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from microgait.control.computed_torque import ComputedTorqueController, ControlGains
+from microgait.control.ik import LimbIK
+from microgait.courses import generate_course
+from microgait.execution.monitor import MonitorSettings, stance_wrench_set
+from microgait.execution.scene import build_scene
+from microgait.planning.gait import GaitParams
+from microgait.robots.spec import RobotSpec
+
+#: Movement of a holding gripper from its grasp that counts as let go [m].
+SLIP_M = 0.01
+#: Consecutive steps without touch that count as let go.
+LOST_STEPS = 20
+#: Base displacement / rotation from its loaded start that counts as let go [m], [rad]:
+#: the stance limbs are compliant (about 1e4 N/m in all, 18 mm at 240 N measured), so
+#: only a base carried this far has been lost (a mechanism, e.g. two grasps turning
+#: about the line through their contacts), not merely deflected.
+BASE_DRIFT_M = 0.25
+BASE_TILT_RAD = math.radians(15.0)
+#: Lift of a released gripper along its anchor normal before the load [m].
+RETRACT_M = 0.08
+#: Durations [s]: release and lift, settle, load ramp, hold.
+RETRACT_S, SETTLE_S, RAMP_S, HOLD_S = 0.4, 0.4, 1.0, 2.0
+#: Range of the final wrench size [N] (normalized space, torques over L = 1 m).
+LOAD_RANGE_N = (10.0, 2000.0)
+
+
+@dataclass(frozen=True)
+class ProbeCase:
+    """One probe's set-up and its simulated outcome.
+
+    Attributes:
+        index: probe number; course_seed: the course; holding: the limbs that grasp.
+        points: (n, 3) contact points of the holding grippers (rail surface, world) [m].
+        normals: (n, 3) their anchor normals. com: (3,) robot COM when the load starts [m].
+        direction: (6,) unit direction of the external wrench in (f, tau / L), torque
+            about the COM. load_n: final size of the external wrench [N].
+        let_go: the stance did not hold the load; let_go_load_n: the size when it let go.
+        why: what let go (a gripper, the base), or "".
+    """
+
+    index: int
+    course_seed: int
+    holding: tuple[str, ...]
+    points: np.ndarray
+    normals: np.ndarray
+    com: np.ndarray
+    direction: np.ndarray
+    load_n: float
+    let_go: bool
+    let_go_load_n: float | None
+    why: str
+
+    @property
+    def required_wrench(self) -> np.ndarray:
+        """(6,) the wrench the contacts must supply at the final load (``-W_ext``),
+        physical units (torque about :attr:`com` [N m], L = 1 m)."""
+        return -self.load_n * self.direction
+
+
+def _smoothstep(x: np.ndarray | float) -> np.ndarray | float:
+    x = np.clip(x, 0.0, 1.0)
+    return x * x * x * (10.0 - 15.0 * x + 6.0 * x * x)
+
+
+def run_probe(robot: RobotSpec, index: int, seed: int, gait: GaitParams | None = None) -> ProbeCase:
+    """Simulate probe ``index`` of the probe set ``seed`` (deterministic)."""
+    gait = gait or GaitParams()
+    rng = np.random.default_rng(np.random.SeedSequence([seed, index]))
+    course_seed = int(rng.integers(0, 2**31 - 1))
+    height = float(rng.uniform(0.6, 0.9))
+    stance_length = float(rng.uniform(0.6, 1.2))
+    n_hold = int(rng.integers(2, 5))
+    holding = tuple(sorted(rng.choice(len(robot.limbs), size=n_hold, replace=False).tolist()))
+    direction = rng.normal(size=6)
+    direction /= np.linalg.norm(direction)
+    lo, hi = LOAD_RANGE_N
+    load = float(math.exp(rng.uniform(math.log(lo), math.log(hi))))
+
+    course = generate_course(course_seed)
+    scene = build_scene(robot, course, height, stance_length, gait.grasp_yaw, gait.limb_collisions)
+    model, idx = scene.model, scene.index
+    data = scene.new_data()
+    controller = ComputedTorqueController(model, idx, robot, ControlGains(gait.kp_per_s2, gait.kd_per_s))
+    names = robot.limb_names
+    q0 = data.qpos[idx.qpos_slice].copy()
+    q1 = q0.copy()
+    base_R = data.xmat[idx.base_body].reshape(3, 3).copy()
+    base_p = data.xpos[idx.base_body].copy()
+    for k, limb in enumerate(robot.limbs):
+        if k in holding:
+            continue
+        data.ctrl[idx.adhesion[k]] = 0.0
+        site = idx.ee_site[k]
+        normal = scene.start_anchors[limb.name].normal
+        target = data.site_xpos[site] + RETRACT_M * normal
+        rot = data.site_xmat[site].reshape(3, 3)
+        q = LimbIK(limb).solve_one(base_R.T @ (target - base_p), base_R.T @ rot, q0[6 * k : 6 * k + 6])
+        if q is not None:
+            q1[6 * k : 6 * k + 6] = q
+    dt = float(model.opt.timestep)
+    zeros = np.zeros_like(q0)
+    n_retract = int(round(RETRACT_S / dt))
+    for s in range(n_retract + int(round(SETTLE_S / dt))):
+        x = min(1.0, s / n_retract)
+        w = _smoothstep(x)
+        wd = 30 * x**2 * (1 - x) ** 2 / RETRACT_S if x < 1.0 else 0.0
+        mujoco.mj_step1(model, data)
+        controller.apply(data, q0 + w * (q1 - q0), wd * (q1 - q0), zeros)
+        mujoco.mj_step2(model, data)
+
+    grip_pos = np.array([data.site_xpos[idx.ee_site[k]] for k in holding])
+    normals = np.array([scene.start_anchors[names[k]].normal for k in holding])
+    # contact points as the trial's monitor takes them: gripper centre less its radius
+    points = grip_pos - robot.gripper.sphere_radius_m * normals
+    com = data.subtree_com[idx.base_body].copy()
+    base_p0 = data.xpos[idx.base_body].copy()
+    base_R0 = data.xmat[idx.base_body].reshape(3, 3).copy()
+    touch_adr = idx.touch_adr[list(holding)]
+    lost = np.zeros(len(holding), dtype=int)
+    n_ramp, n_hold_steps = int(round(RAMP_S / dt)), int(round(HOLD_S / dt))
+    force_dir, torque_dir = direction[:3], direction[3:]  # torque [N m] per N (L = 1 m)
+    let_go_load: float | None = None
+    why = ""
+    for s in range(n_ramp + n_hold_steps):
+        size = load * float(_smoothstep(min(1.0, s / n_ramp)))
+        # the wrench about the robot COM, applied at the base's COM
+        f = size * force_dir
+        arm = data.xipos[idx.base_body] - com
+        data.xfrc_applied[idx.base_body, :3] = f
+        data.xfrc_applied[idx.base_body, 3:] = size * torque_dir - np.cross(arm, f)
+        mujoco.mj_step1(model, data)
+        controller.apply(data, q1, zeros, zeros)
+        mujoco.mj_step2(model, data)
+        if data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
+            let_go_load, why = size, "diverged"
+            break
+        slip = np.linalg.norm(
+            np.array([data.site_xpos[idx.ee_site[k]] for k in holding]) - grip_pos, axis=1
+        )
+        no_touch = data.sensordata[touch_adr] <= 0.0
+        lost = np.where(no_touch, lost + 1, 0)
+        drift = float(np.linalg.norm(data.xpos[idx.base_body] - base_p0))
+        tilt_cos = (np.trace(base_R0.T @ data.xmat[idx.base_body].reshape(3, 3)) - 1.0) / 2.0
+        tilt = math.acos(max(-1.0, min(1.0, tilt_cos)))
+        if slip.max() > SLIP_M or lost.max() >= LOST_STEPS:
+            k = holding[int(np.argmax(np.maximum(slip / SLIP_M, lost / LOST_STEPS)))]
+            let_go_load, why = size, f"gripper {names[k]}"
+            break
+        if drift > BASE_DRIFT_M or tilt > BASE_TILT_RAD:
+            let_go_load, why = size, "base carried away"
+            break
+    return ProbeCase(
+        index=index,
+        course_seed=course_seed,
+        holding=tuple(names[k] for k in holding),
+        points=points,
+        normals=normals,
+        com=com,
+        direction=direction,
+        load_n=load,
+        let_go=let_go_load is not None,
+        let_go_load_n=let_go_load,
+        why=why,
+    )
+
+
+def probe_margin(case: ProbeCase, settings: MonitorSettings, robot: RobotSpec) -> float:
+    """The monitor's margin [N] of the wrench the probe's contacts must supply."""
+    wrench_set = stance_wrench_set(
+        case.points, case.normals, np.ones(len(case.points), dtype=bool), case.com,
+        robot, settings,
+    )
+    return float(wrench_set.fast_margin(case.required_wrench))
+
+
+def evaluate(
+    cases: list[ProbeCase], margins: list[float] | np.ndarray, threshold_n: float
+) -> dict[str, Any]:
+    """Agreement of the verdicts (inside iff margin >= -threshold) with the simulation."""
+    let_go = np.array([c.let_go for c in cases])
+    inside = np.asarray(margins) >= -threshold_n
+    n = len(cases)
+    grasps = np.array([len(c.holding) for c in cases])
+    by = {}
+    for g in sorted(set(grasps.tolist())):
+        sel = grasps == g
+        by[str(g)] = {
+            "n": int(sel.sum()),
+            "let_go": int(let_go[sel].sum()),
+            "agreement": float(np.mean(inside[sel] == ~let_go[sel])),
+            "false_safe": int((inside[sel] & let_go[sel]).sum()),
+            "false_unsafe": int((~inside[sel] & ~let_go[sel]).sum()),
+        }
+    return {
+        "n": n,
+        "agreement": float(np.mean(inside == ~let_go)) if n else float("nan"),
+        "false_safe_rate": float(np.mean(inside & let_go)) if n else float("nan"),
+        "false_unsafe_rate": float(np.mean(~inside & ~let_go)) if n else float("nan"),
+        "threshold_n": float(threshold_n),
+        "let_go": int(let_go.sum()),
+        "by_grasps": by,
+    }
+
+
+#: Calibration grid: patch moment [N m] and derating [-] candidates.
+PATCH_GRID_NM = (0.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 40.0, 60.0, 80.0, 120.0)
+DERATING_GRID = tuple(round(0.2 + 0.05 * k, 2) for k in range(17))
+#: Largest false-safe rate a calibration may accept.
+MAX_FALSE_SAFE = 0.02
+
+
+def calibrate(cases: list[ProbeCase], robot: RobotSpec) -> MonitorSettings:
+    """:func:`calibrate_many` of one robot's probes."""
+    return calibrate_many([(robot, cases)])
+
+
+def calibrate_many(runs: list[tuple[RobotSpec, list[ProbeCase]]]) -> MonitorSettings:
+    """Fit the gripper model's patch moment and per-grasp-count deratings to probes.
+
+    Over :data:`PATCH_GRID_NM` x :data:`DERATING_GRID` (one derating per number of
+    grasps, 2, 3 and 4), it maximizes the agreement subject to a false-safe rate of at
+    most :data:`MAX_FALSE_SAFE`; ties go to the larger deratings (the least conservative
+    set the data allow), then the smaller moment. The threshold stays at the set's
+    boundary (0 N): the derating is what the data calibrate.
+
+    Raises:
+        ValueError: no combination meets the false-safe limit.
+    """
+    import itertools
+
+    cases = [c for _, robot_cases in runs for c in robot_cases]
+    robots = [robot for robot, robot_cases in runs for _ in robot_cases]
+    let_go = np.array([c.let_go for c in cases])
+    grasps = np.array([min(len(c.holding), 4) for c in cases])
+    counts = sorted(set(grasps.tolist()))
+    tables = []
+    for c, robot in zip(cases, robots):
+        ws = stance_wrench_set(
+            c.points, c.normals, np.ones(len(c.points), dtype=bool), c.com, robot,
+            MonitorSettings("gripper", 0.0, (1.0, 1.0, 1.0), 0.0),
+        )
+        t = ws._default_table
+        w = c.required_wrench.copy()
+        w[3:] /= t.characteristic_length_m
+        moment = np.linalg.norm(t.directions[:, 3:], axis=1) * len(c.points)
+        tables.append((t.support, moment / t.characteristic_length_m, t.directions @ w))
+    best: tuple | None = None
+    for m_patch in PATCH_GRID_NM:
+        per: dict[int, list[tuple[float, int, int]]] = {}
+        for g in counts:
+            sel = np.flatnonzero(grasps == g)
+            rows = []
+            for kappa in DERATING_GRID:
+                margins = np.array([
+                    np.min(kappa * (tables[i][0] + m_patch * tables[i][1]) - tables[i][2])
+                    for i in sel
+                ])
+                inside = margins >= 0.0
+                rows.append((kappa, int((inside == ~let_go[sel]).sum()),
+                             int((inside & let_go[sel]).sum())))
+            per[g] = rows
+        for combo in itertools.product(*(per[g] for g in counts)):
+            agree = sum(r[1] for r in combo)
+            false_safe = sum(r[2] for r in combo)
+            if false_safe > MAX_FALSE_SAFE * len(cases):
+                continue
+            key = (agree, -false_safe, sum(r[0] for r in combo), -m_patch)
+            if best is None or key > best[0]:
+                kappas = {g: r[0] for g, r in zip(counts, combo)}
+                best = (key, m_patch, kappas)
+    if best is None:
+        raise ValueError("no calibration meets the false-safe limit")
+    _, m_patch, kappas = best
+    derating = tuple(kappas.get(g, 1.0) for g in (2, 3, 4))
+    return MonitorSettings("gripper", float(m_patch), derating, 0.0)  # type: ignore[arg-type]
+
+
+def run_probes(robot: RobotSpec, n: int, seed: int, workers: int = 1,
+               gait: GaitParams | None = None) -> list[ProbeCase]:
+    """Probes ``0..n-1`` of probe set ``seed`` (in ``workers`` processes)."""
+    if workers <= 1:
+        return [run_probe(robot, i, seed, gait) for i in range(n)]
+    import concurrent.futures as cf
+    import multiprocessing as mp
+
+    with cf.ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
+        return list(pool.map(run_probe, [robot] * n, range(n), [seed] * n, [gait] * n))
+
+
+def calibration_plot(cases: list[ProbeCase], margins: list[float] | np.ndarray,
+                     threshold_n: float, path: str) -> None:
+    """Margin of every probe against its outcome, by number of grasps."""
+    margins = np.asarray(margins, dtype=float)
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    grasps = np.array([len(c.holding) for c in cases])
+    let_go = np.array([c.let_go for c in cases])
+    loads = np.array([c.load_n for c in cases])
+    for g, marker in ((2, "o"), (3, "s"), (4, "^")):
+        for outcome, colour in ((False, "tab:blue"), (True, "tab:red")):
+            sel = (grasps == g) & (let_go == outcome)
+            if sel.any():
+                ax.scatter(loads[sel], margins[sel], marker=marker, c=colour, s=18,
+                           label=f"{g} grasps, {'let go' if outcome else 'held'}")
+    ax.axhline(-threshold_n, color="k", lw=1, ls="--", label="monitor threshold")
+    ax.set_xscale("log")
+    ax.set_yscale("symlog", linthresh=50.0)
+    ax.set_xlabel("external wrench on the base |W| [N] (torque / 1 m)")
+    ax.set_ylabel("monitor margin [N]")
+    ax.set_title("Wrench monitor vs simulated detachment (above the line: 'inside')")
+    ax.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
