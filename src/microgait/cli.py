@@ -15,7 +15,7 @@ from pathlib import Path
 import click
 
 from microgait import __version__
-from microgait.errors import ConfigError, KinematicsError, MicrogaitError
+from microgait.errors import ConfigError, KinematicsError, MicrogaitError, StudyInterrupted
 from microgait.study.corrections import CORRECTION_CHOICES
 
 #: Exit code of every input error.
@@ -54,6 +54,9 @@ class _OneLineErrors(click.Group):
             _fail(_click_message(error))
         except ConfigError as error:
             _fail(str(error))
+        except StudyInterrupted as stop:  # not an input error: the shell's signal status
+            click.echo(f"microgait: {_one_line(str(stop))}", err=True)
+            sys.exit(stop.exit_code)
         except MicrogaitError as error:
             _fail(str(error))
 

@@ -27,3 +27,31 @@ class ModelBuildError(MicrogaitError):
 
 class KinematicsError(MicrogaitError):
     """An inverse-kinematics request that has no solution (reported, never clipped)."""
+
+
+class StudyInterrupted(MicrogaitError):
+    """A study stopped by a signal (SIGTERM, SIGINT, SIGHUP) before it finished.
+
+    Every trial that finished before the signal is in the ledger; running the same study
+    again runs only the others.
+
+    Args:
+        signum: the signal number.
+        message: what was saved, one line.
+    """
+
+    def __init__(self, signum: int, message: str = "") -> None:
+        import signal
+
+        self.signum = int(signum)
+        try:
+            self.signal_name = signal.Signals(self.signum).name
+        except ValueError:
+            self.signal_name = f"signal {self.signum}"
+        self.message = message
+        super().__init__(message or f"interrupted by {self.signal_name}")
+
+    @property
+    def exit_code(self) -> int:
+        """The shell's status of a process ended by this signal: 128 + its number."""
+        return 128 + self.signum

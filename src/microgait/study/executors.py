@@ -9,12 +9,21 @@ results is the driver's business (the runner records each pair as it arrives).
 * :class:`SerialExecutor`: in the driver process, one by one (debugging, profiling).
 
 A cluster executor (Dask) implements the same ``submit_all``.
+
+Workers never outlive their driver: each one asks the kernel for SIGKILL when its parent
+dies (``prctl(PR_SET_PDEATHSIG)`` on Linux) and runs a watchdog thread that exits the
+worker once its parent is gone (every POSIX system). A pool that is left early (an
+exception, a signal, a closed generator) has its workers killed, not waited for.
 """
 
 from __future__ import annotations
 
+import ctypes
 import multiprocessing
 import os
+import signal
+import sys
+import threading
 import time
 from collections import deque
 from collections.abc import Callable, Iterator, Sequence
@@ -35,6 +44,12 @@ DEFAULT_START_METHOD = "spawn"
 #: Time a trial may run past its own wall budget before the watchdog records it as a
 #: timeout and restarts the pool [s].
 DEFAULT_WATCHDOG_GRACE_S = 60.0
+#: How often a worker checks that its driver is still alive [s].
+PARENT_POLL_S = 0.25
+#: Exit status of a worker that ends because its driver died.
+ORPHAN_EXIT_CODE = 75
+#: ``prctl`` option that sends a signal to a process when its parent dies (linux/prctl.h).
+_PR_SET_PDEATHSIG = 1
 
 
 @runtime_checkable
@@ -107,7 +122,12 @@ class LocalExecutor:
                 yield from self._isolate(suspects, trial_fn)
 
     def _pool(self, workers: int) -> ProcessPoolExecutor:
-        return ProcessPoolExecutor(max_workers=workers, mp_context=self._context)
+        return ProcessPoolExecutor(
+            max_workers=workers,
+            mp_context=self._context,
+            initializer=die_with_driver,
+            initargs=(os.getpid(),),
+        )
 
     def _run_pool(
         self, queue: deque[Job], trial_fn: TrialFn, workers: int
@@ -172,6 +192,8 @@ class LocalExecutor:
             clean = True
             return []
         finally:
+            if not clean:  # left early: a running trial must not outlive the study
+                _kill_workers(pool)
             pool.shutdown(wait=clean, cancel_futures=True)
 
     @staticmethod
@@ -207,6 +229,8 @@ class LocalExecutor:
                         yield job, _result(future, job)
         finally:
             for pool in pools:
+                if pending:
+                    _kill_workers(pool)
                 pool.shutdown(wait=not pending, cancel_futures=True)
 
 
@@ -233,3 +257,46 @@ def _kill_workers(pool: ProcessPoolExecutor) -> None:
             process.kill()
         except (OSError, AttributeError):
             pass
+
+
+def die_with_driver(driver_pid: int) -> None:
+    """Worker initializer: the worker ends when the driver process ``driver_pid`` ends.
+
+    On Linux the kernel sends SIGKILL when the worker's parent dies (``PR_SET_PDEATHSIG``).
+    Everywhere on POSIX a daemon thread checks every ``PARENT_POLL_S`` that the worker
+    still has its first parent and that the driver still exists (a forkserver worker's
+    parent is the fork server, not the driver), and exits the process otherwise.
+    """
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+        except (OSError, AttributeError):  # no libc symbol: the watchdog still runs
+            pass
+    parent_pid = os.getppid()
+    if not _parent_alive(parent_pid, driver_pid):  # the driver died before prctl
+        os._exit(ORPHAN_EXIT_CODE)
+    threading.Thread(
+        target=_watch_driver, args=(parent_pid, driver_pid), name="microgait-driver-watch",
+        daemon=True,
+    ).start()
+
+
+def _parent_alive(parent_pid: int, driver_pid: int) -> bool:
+    if os.name != "posix":  # os.kill(pid, 0) would terminate a process on Windows
+        return True
+    if os.getppid() != parent_pid:  # reparented: the parent has exited
+        return False
+    try:
+        os.kill(driver_pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # exists, owned by someone else (a reused pid)
+        return True
+    return True
+
+
+def _watch_driver(parent_pid: int, driver_pid: int) -> None:
+    while _parent_alive(parent_pid, driver_pid):
+        time.sleep(PARENT_POLL_S)
+    os._exit(ORPHAN_EXIT_CODE)

@@ -18,10 +18,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Self
 
-from microgait.errors import ConfigError, MicrogaitError
+from microgait.errors import ConfigError, MicrogaitError, StudyInterrupted
 from microgait.study.config import StudyDefinition
 from microgait.study.corrections import Correction
 from microgait.study.executors import Executor, LocalExecutor, TrialFn
+from microgait.study.interrupts import Interrupts
 from microgait.study.jobs import current_versions, expand_jobs, job_label, trial_key
 from microgait.study.ledger import Ledger, ledger_path
 from microgait.study.results import normalize_result
@@ -82,6 +83,8 @@ def run_study(
     Raises:
         ConfigError: ``--out`` not creatable or not writable, or a robot that does not load.
         MicrogaitError: the trial function cannot be imported.
+        StudyInterrupted: SIGTERM, SIGINT or SIGHUP arrived; the workers were stopped and
+            every finished trial is in the ledger (the message says how many).
         ValueError: an unknown ``correction`` (checked before any trial runs).
     """
     correction = Correction(correction)
@@ -98,12 +101,26 @@ def run_study(
         key_of = {job_label(job): key for key, job in todo}
         if executor is None:
             executor = LocalExecutor(workers or study.workers)
-        with _Progress(len(todo), enabled=progress) as bar:
-            for job, raw in executor.submit_all([job for _, job in todo], fn):
-                result = normalize_result(job, raw)
-                ledger.record(key_of[job_label(job)], job, result)
-                bar.advance(result["success"])
         study_keys = {key for key, _ in keyed}
+        try:
+            with Interrupts() as interrupts, _Progress(len(todo), enabled=progress) as bar:
+                results = executor.submit_all([job for _, job in todo], fn)
+                try:
+                    for job, raw in results:
+                        result = normalize_result(job, raw)
+                        with interrupts.deferred():  # a signal waits for the commit
+                            ledger.record(key_of[job_label(job)], job, result)
+                        bar.advance(result["success"])
+                finally:
+                    _close(results)  # the executor's pool ends (and kills its workers) now
+        except StudyInterrupted as stop:
+            saved = len(study_keys & ledger.finished_keys())
+            raise StudyInterrupted(
+                stop.signum,
+                f"interrupted by {stop.signal_name}: {saved} of {len(keyed)} trials saved in "
+                f"{out} ({saved - (len(keyed) - len(todo))} run now); run the same command "
+                f"again to resume",
+            ) from None
         rows = [row for row in ledger.rows() if row["key"] in study_keys]
     reasons = Counter(row["failure_reason"] for row in rows if not row["success"])
     files: tuple[Path, ...] = ()
@@ -122,6 +139,13 @@ def run_study(
         wall_time_s=time.perf_counter() - started,
         report_files=files,
     )
+
+
+def _close(results: Any) -> None:
+    """Close an executor's result generator (runs its clean-up at once, not at GC)."""
+    close = getattr(results, "close", None)
+    if close is not None:
+        close()
 
 
 def check_out_dir(out_dir: str | Path) -> Path:
