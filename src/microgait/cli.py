@@ -95,6 +95,15 @@ def _positive_finite(
     return value
 
 
+def _wall_budget(ctx: click.Context, param: click.Parameter, value: float | None) -> float | None:
+    from microgait.study.config import MAX_WALL_TIME_BUDGET_S
+
+    value = _positive_finite(ctx, param, value)
+    if value is not None and value > MAX_WALL_TIME_BUDGET_S:
+        raise click.BadParameter(f"must be at most {MAX_WALL_TIME_BUDGET_S:g} s, got {value:g}")
+    return value
+
+
 _correction_option = click.option(
     "--correction",
     type=click.Choice(CORRECTION_CHOICES),
@@ -209,7 +218,7 @@ def wrench(input_path: Path, as_json: bool) -> None:
 @click.option(
     "--wall-budget",
     type=float,
-    callback=_positive_finite,
+    callback=_wall_budget,
     default=None,
     help="Wall-time budget [s]; past it the trial ends as timeout.",
 )
@@ -248,7 +257,8 @@ def trial(
 @click.option("--robots", default=None, help="Comma-separated robots, e.g. ypp,rpp.")
 @click.option("--conditions", default=None, help="Comma-separated conditions, e.g. baseline,speed-slow.")
 @click.option("--courses", default=None, help="Half-open range of course seeds A:B, e.g. 0:100.")
-@click.option("--workers", type=click.IntRange(min=1), default=None, help="Worker processes (default: all cores).")
+@click.option("--workers", type=click.IntRange(min=1, max=256), default=None,  # MAX_WORKERS
+              help="Worker processes (default: all cores; at most 256).")
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path),
               help="Study directory (ledger trials.sqlite, report).")
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
@@ -345,6 +355,9 @@ if __name__ == "__main__":  # pragma: no cover
               help="Robot name or TOML file, or several separated by commas (--probes each).")
 @click.option("--workers", type=click.IntRange(min=1, max=256), default=1, show_default=True,
               help="Processes that simulate probes.")
+@click.option("--hold", "hold_s", type=click.FloatRange(min=0.0, max=30.0), default=0.5,
+              show_default=True, help="How long each probe holds its load [s] (the gait's "
+              "two-contact phases last 0.2-0.5 s; longer holds probe sustained loads).")
 @click.option("--calibrate", is_flag=True,
               help="Fit the monitor's patch moment and deratings to these probes and print them.")
 @click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
@@ -352,7 +365,8 @@ if __name__ == "__main__":  # pragma: no cover
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Write the calibration plot (PNG).")
 @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON.")
-def probe_monitor(probes: int, seed: int, robot_name: str, workers: int, calibrate: bool,
+def probe_monitor(probes: int, seed: int, robot_name: str, workers: int, hold_s: float,
+                  calibrate: bool,
                   overrides: tuple[str, ...], plot_path: Path | None, as_json: bool) -> None:
     """Check the wrench monitor against simulated detachment (random stances, growing
     external wrenches): agreement, false-safe and false-unsafe rates."""
@@ -366,7 +380,7 @@ def probe_monitor(probes: int, seed: int, robot_name: str, workers: int, calibra
     gait = gait_from_dict(parse_set_option(overrides)) if overrides else GaitParams()
     if plot_path is not None:
         _check_writable("--plot", plot_path)
-    runs = [(robot, mp.run_probes(robot, probes, seed, workers, gait)) for robot in robots]
+    runs = [(robot, mp.run_probes(robot, probes, seed, workers, gait, hold_s)) for robot in robots]
     if calibrate:
         settings = mp.calibrate_many(runs)
     else:
@@ -377,7 +391,7 @@ def probe_monitor(probes: int, seed: int, robot_name: str, workers: int, calibra
     result.update(
         robot=",".join(r.name for r in robots), seed=seed, contact_model=settings.contact_model,
         patch_moment_nm=settings.patch_moment_nm, derating=list(settings.derating),
-        calibrated=calibrate,
+        calibrated=calibrate, hold_s=hold_s,
     )
     if plot_path is not None:
         mp.calibration_plot(cases, margins, settings.threshold_n, str(plot_path))

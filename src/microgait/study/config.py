@@ -52,6 +52,13 @@ DEFAULT_TRAVERSAL_M = 10.0
 #: Default per-trial budgets: wall-clock [s] and simulated time [s].
 DEFAULT_WALL_TIME_BUDGET_S = 600.0
 DEFAULT_SIM_TIME_BUDGET_S = 400.0
+#: Longest per-trial budgets: a week of wall-clock time [s] and a simulated day [s] (86.4
+#: million 1 kHz steps). Larger values are typos, and beyond ~9e9 s the executor's
+#: deadlines overflow the platform's timestamps.
+MAX_WALL_TIME_BUDGET_S = 7 * 24 * 3600.0
+MAX_SIM_TIME_BUDGET_S = 24 * 3600.0
+#: Most worker processes of one study (each holds a MuJoCo model and ~250 MB).
+MAX_WORKERS = 256
 
 #: Most course seeds a study may hold (a larger study is a typo, e.g. "0:1000000000").
 MAX_COURSES = 100_000
@@ -162,13 +169,13 @@ class _StudySection(BaseModel):
     seed: Annotated[StrictInt, Field(ge=0, le=MAX_SEED)] = 0
     courses: str | list[StrictInt] = f"{PAPER_COURSES.start}:{PAPER_COURSES.stop}"
     robots: Annotated[list[str], Field(min_length=1)] = list(BUILTIN_ROBOTS)
-    workers: Annotated[StrictInt, Field(ge=1)] | None = None
-    wall_time_budget_s: Annotated[float, Strict(), Field(gt=0.0, allow_inf_nan=False)] = (
-        DEFAULT_WALL_TIME_BUDGET_S
-    )
-    sim_time_budget_s: Annotated[float, Strict(), Field(gt=0.0, allow_inf_nan=False)] = (
-        DEFAULT_SIM_TIME_BUDGET_S
-    )
+    workers: Annotated[StrictInt, Field(ge=1, le=MAX_WORKERS)] | None = None
+    wall_time_budget_s: Annotated[
+        float, Strict(), Field(gt=0.0, le=MAX_WALL_TIME_BUDGET_S, allow_inf_nan=False)
+    ] = DEFAULT_WALL_TIME_BUDGET_S
+    sim_time_budget_s: Annotated[
+        float, Strict(), Field(gt=0.0, le=MAX_SIM_TIME_BUDGET_S, allow_inf_nan=False)
+    ] = DEFAULT_SIM_TIME_BUDGET_S
     traversal_m: Annotated[float, Strict(), Field(gt=0.0, le=10.0, allow_inf_nan=False)] = (
         DEFAULT_TRAVERSAL_M
     )
@@ -278,6 +285,8 @@ def apply_overrides(
     if workers is not None:
         if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
             raise ConfigError("--workers", f"must be a positive integer, got {workers!r}")
+        if workers > MAX_WORKERS:
+            raise ConfigError("--workers", f"must be at most {MAX_WORKERS}, got {workers}")
         changes["workers"] = workers
     return replace(study, **changes)
 

@@ -44,6 +44,9 @@ DEFAULT_START_METHOD = "spawn"
 #: Time a trial may run past its own wall budget before the watchdog records it as a
 #: timeout and restarts the pool [s].
 DEFAULT_WATCHDOG_GRACE_S = 60.0
+#: Longest single wait for a result [s]: the wait is repeated, so this bounds nothing but
+#: keeps the timeout within what the platform's clocks can represent.
+MAX_WAIT_S = 3600.0
 #: How often a worker checks that its driver is still alive [s].
 PARENT_POLL_S = 0.25
 #: Exit status of a worker that ends because its driver died.
@@ -159,10 +162,12 @@ class LocalExecutor:
                         deadlines[future] = time.monotonic() + float(budget) + self.watchdog_grace_s
                 timeout = None
                 if deadlines:
-                    timeout = max(0.0, min(deadlines.values()) - time.monotonic())
+                    timeout = min(MAX_WAIT_S, max(0.0, min(deadlines.values()) - time.monotonic()))
                 done, _ = wait(in_flight, timeout=timeout, return_when=FIRST_COMPLETED)
+                now = time.monotonic()
+                if not done and not any(d <= now for d in deadlines.values()):
+                    continue  # a long budget: wait again
                 if not done:  # the watchdog: some trial overran its budget and grace
-                    now = time.monotonic()
                     for future, deadline in list(deadlines.items()):
                         if deadline <= now and not future.done():
                             job = in_flight.pop(future)

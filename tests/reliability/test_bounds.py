@@ -1,0 +1,105 @@
+"""Values that validated but crashed, hung or blew up later: each is now refused where the
+user wrote it, naming the field, or handled without a traceback (issue 15, round two).
+
+Every test here reproduced its defect before the fix; the module docstring of each group
+names the item of the issue.
+"""
+
+from __future__ import annotations
+
+import copy
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import pytest
+from reliability_support import (
+    FIGURES,
+    assert_names_field,
+    error_line,
+    fast_fake_trial,
+    invoke,
+    ledger_rows,
+    toml_dumps,
+)
+
+from microgait.robots import builtin_path
+from microgait.study.executors import LocalExecutor
+
+YPP: dict[str, Any] = tomllib.loads(builtin_path("ypp").read_text(encoding="utf-8"))
+TINY = {
+    "study": {"name": "bounds", "courses": "0:1", "robots": ["ypp"], "traversal_m": 0.3},
+    "conditions": {"baseline": {}},
+}
+
+
+def _study_error(tmp_path: Path, data: dict[str, Any] | str, *extra: str) -> str:
+    config = tmp_path / "study.toml"
+    config.write_text(data if isinstance(data, str) else toml_dumps(data), encoding="utf-8")
+    out = tmp_path / "out"
+    line = error_line(
+        *invoke(["study", "--config", str(config), "--out", str(out), "--no-progress", *extra])
+    )
+    assert ledger_rows(out) == 0 and not (out / "trials.sqlite").exists()
+    FIGURES["round two: refused inputs"] += 1
+    return line
+
+
+def _with_study(**changes: Any) -> dict[str, Any]:
+    data = copy.deepcopy(TINY)
+    data["study"].update(changes)
+    return data
+
+
+# -- item 2: times and budgets overflowed the executor's wait() ------------------------------
+@pytest.mark.parametrize(
+    ("key", "value"),
+    [
+        ("wall_time_budget_s", 1e10),  # OverflowError: timestamp out of range in wait()
+        ("wall_time_budget_s", 1e300),
+        ("sim_time_budget_s", 1e10),
+        ("sim_time_budget_s", 1e300),
+        ("workers", 10**6),  # a million worker processes
+    ],
+)
+def test_huge_budgets_are_refused_naming_the_field(tmp_path: Path, key: str, value: Any) -> None:
+    line = _study_error(tmp_path, _with_study(**{key: value}))
+    assert_names_field(line, f"study.{key}")
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["trial", "--robot", "ypp", "--course-seed", "0", "--wall-budget", "1e10"],
+        ["study", "--quick", "--out", "o", "--workers", "1000000"],
+    ],
+)
+def test_huge_cli_budgets_are_refused(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, args: list[str]
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    line = error_line(*invoke(args))
+    assert_names_field(line, "--wall-budget" if "--wall-budget" in args else "--workers")
+    assert not (tmp_path / "o").exists()
+
+
+def test_executor_survives_a_budget_beyond_the_wait_limit() -> None:
+    """The executor itself (an API caller can skip the study's validation) clamps its wait."""
+    job = {
+        "robot_name": "ypp",
+        "condition": "baseline",
+        "course_seed": 0,
+        "study_seed": 0,
+        "params": {},
+        "wall_time_budget_s": 1e10,
+    }
+    ((done, result),) = list(LocalExecutor(1).submit_all([job], fast_fake_trial))
+    assert done is job and result["failure_reason"] != "error", result
+
+
+def test_cli_worker_bound_is_the_study_bound() -> None:
+    from microgait.cli import main
+    from microgait.study.config import MAX_WORKERS
+
+    (workers,) = [p for p in main.commands["study"].params if p.name == "workers"]
+    assert workers.type.max == MAX_WORKERS
