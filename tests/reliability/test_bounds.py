@@ -103,3 +103,39 @@ def test_cli_worker_bound_is_the_study_bound() -> None:
 
     (workers,) = [p for p in main.commands["study"].params if p.name == "workers"]
     assert workers.type.max == MAX_WORKERS
+
+
+# -- item 3: long names validated, then crashed the report after every trial had run ---------
+@pytest.mark.parametrize(
+    ("path", "value", "field"),
+    [
+        (("name",), "r" * 244, "name"),  # 'File name too long' for heatmap_<name>.png
+        (("limbs", 0, "name"), "L" * 300, "limbs.0.name"),
+        (("description",), "d" * 100_000, "description"),
+    ],
+)
+def test_long_names_are_refused(tmp_path: Path, path: tuple, value: str, field: str) -> None:
+    data = copy.deepcopy(YPP)
+    target = data
+    for part in path[:-1]:
+        target = target[part]
+    target[path[-1]] = value
+    robot = tmp_path / "robot.toml"
+    robot.write_text(toml_dumps(data), encoding="utf-8")
+    args = ["scene", "--robot", str(robot), "--course-seed", "0", "--out", str(tmp_path / "w.xml")]
+    assert_names_field(error_line(*invoke(args)), field)
+    FIGURES["round two: refused inputs"] += 1
+
+
+@pytest.mark.parametrize(
+    ("data", "field"),
+    [
+        (_with_study(name="s" * 1000), "study.name"),
+        ({**TINY, "conditions": {"baseline": {}, "c" * 300: {"stride_length_m": 0.3}}},
+         "conditions." + "c" * 300),
+    ],
+)
+def test_long_study_and_condition_names_are_refused(
+    tmp_path: Path, data: dict, field: str
+) -> None:
+    assert_names_field(_study_error(tmp_path, data), field)

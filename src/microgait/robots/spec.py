@@ -55,6 +55,13 @@ MAX_LENGTH_M = 100.0
 MIN_MASS_KG = 1.0e-6
 #: Heaviest mass a spec may give to one part [kg]; also bounds linear densities [kg/m].
 MAX_MASS_KG = 1.0e6
+#: Longest robot name [characters]: it labels results and names report files
+#: (``heatmap_<robot>.png``), which must stay within a file system's 255-byte names.
+MAX_ROBOT_NAME_CHARS = 64
+#: Longest limb name [characters] (it names MuJoCo bodies, joints and sites).
+MAX_LIMB_NAME_CHARS = 32
+#: Longest robot description [characters].
+MAX_DESCRIPTION_CHARS = 2000
 
 # Numbers are strict: a bool or a string ("0.5") is a wrong type, not a number.
 PositiveFloat = Annotated[float, Strict(), Field(gt=0.0, allow_inf_nan=False)]
@@ -151,7 +158,9 @@ class GripperSpec(_Frozen):
 class LimbSpec(_Frozen):
     """A 6-DOF limb: three proximal joints, three links, a spherical wrist."""
 
-    name: Annotated[str, Field(min_length=1, pattern=r"^[A-Za-z][A-Za-z0-9_]*$")]
+    name: Annotated[
+        str, Field(min_length=1, max_length=MAX_LIMB_NAME_CHARS, pattern=r"^[A-Za-z][A-Za-z0-9_]*$")
+    ]
     """Limb name (e.g. LF, RF, LH, RH)."""
     side: Side
     """Which handrail of a pair the limb grasps (left = larger y)."""
@@ -202,9 +211,12 @@ class LimbSpec(_Frozen):
 class RobotSpec(_Frozen):
     """A multi-limbed robot: base, limbs and grippers (every limb has one gripper)."""
 
-    name: Annotated[str, Field(min_length=1, pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")]
-    """Robot name (used in model names and result keys)."""
-    description: str = ""
+    name: Annotated[
+        str,
+        Field(min_length=1, max_length=MAX_ROBOT_NAME_CHARS, pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"),
+    ]
+    """Robot name (used in model names, result keys and report file names)."""
+    description: Annotated[str, Field(max_length=MAX_DESCRIPTION_CHARS)] = ""
     base: BaseSpec
     gripper: GripperSpec
     limbs: Annotated[tuple[LimbSpec, ...], Field(min_length=1)]

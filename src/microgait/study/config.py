@@ -63,6 +63,11 @@ MAX_WORKERS = 256
 #: Most course seeds a study may hold (a larger study is a typo, e.g. "0:1000000000").
 MAX_COURSES = 100_000
 
+#: Longest condition name [characters] (it labels results and report rows).
+MAX_CONDITION_NAME_CHARS = 64
+#: Longest study name [characters] (the report's title).
+MAX_STUDY_NAME_CHARS = 200
+
 _CONDITION_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]*")  # fullmatch: no trailing newline
 _COURSE_RANGE = re.compile(r"\s*([0-9]+)\s*:\s*([0-9]+)\s*")  # fullmatch, ASCII digits
 _SECTIONS = ("study", "conditions")
@@ -165,7 +170,9 @@ class StudyDefinition:
 class _StudySection(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    name: Annotated[str, Field(min_length=1, pattern=r"^[^\n\r]+$")] = "study"
+    name: Annotated[
+        str, Field(min_length=1, max_length=MAX_STUDY_NAME_CHARS, pattern=r"^[^\n\r]+$")
+    ] = "study"
     seed: Annotated[StrictInt, Field(ge=0, le=MAX_SEED)] = 0
     courses: str | list[StrictInt] = f"{PAPER_COURSES.start}:{PAPER_COURSES.stop}"
     robots: Annotated[list[str], Field(min_length=1)] = list(BUILTIN_ROBOTS)
@@ -372,6 +379,10 @@ def _parse_conditions(raw: Any) -> tuple[Condition, ...]:
         if not isinstance(name, str) or not _CONDITION_NAME.fullmatch(name):
             raise ConfigError(
                 f"conditions.{name}", "names use letters, digits, '-' and '_' (no spaces or dots)"
+            )
+        if len(name) > MAX_CONDITION_NAME_CHARS:
+            raise ConfigError(
+                f"conditions.{name}", f"names are at most {MAX_CONDITION_NAME_CHARS} characters"
             )
         if not isinstance(changes, Mapping):
             raise ConfigError(f"conditions.{name}", "must be a table of gait parameter changes")

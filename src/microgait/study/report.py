@@ -25,7 +25,7 @@ from __future__ import annotations
 import datetime as dt
 import json
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +33,7 @@ from microgait.errors import ConfigError
 from microgait.study.config import BASELINE
 from microgait.study.corrections import Correction
 from microgait.study.ledger import Ledger, ledger_path
+from microgait.study.paths import file_label, output_path, write_atomic
 from microgait.study.report_comparisons import comparisons_markdown
 from microgait.study.report_definition import definition_markdown
 from microgait.study.runner import MANIFEST_FILE
@@ -87,9 +88,9 @@ def write_report(out_dir: str | Path, correction: Correction | str = Correction.
     margins = _write_margins(out, rows, robots, conditions, manifest)
     margins_name = margins.name if margins else None
     files = [
-        write_success_csv(out / "success.csv", rows, robots, conditions),
-        _write_text(out / "success.md", success_markdown(rows, robots, conditions, margins_name)),
-        write_stats_csv(out / "stats.csv", comparisons),
+        _write(out, "success.csv", lambda tmp: write_success_csv(tmp, rows, robots, conditions)),
+        _write_text(out, "success.md", success_markdown(rows, robots, conditions, margins_name)),
+        _write(out, "stats.csv", lambda tmp: write_stats_csv(tmp, comparisons)),
         *([margins] if margins else []),
     ]
     heatmaps = _write_heatmaps(out, comparisons, robots, correction)
@@ -105,7 +106,7 @@ def write_report(out_dir: str | Path, correction: Correction | str = Correction.
         "",
         *(f"- [`{f}`]({f})" for f in [*(f.name for f in files), "report.md"]),
     ]
-    files.append(_write_text(out / "report.md", "\n".join([*header, *body]) + "\n"))
+    files.append(_write_text(out, "report.md", "\n".join([*header, *body]) + "\n"))
     return files
 
 
@@ -131,7 +132,10 @@ def _write_margins(
         fallback = (params.get(condition) or {}).get("wrench_residual_threshold_n")
         if not cell and isinstance(fallback, (int, float)):
             cell.append(float(fallback))
-    return write_margins_plot(rows, robots, conditions, out / "margins.png", thresholds)
+    return write_atomic(
+        output_path(out, "margins.png"),
+        lambda tmp: write_margins_plot(rows, robots, conditions, tmp, thresholds) is not None,
+    )
 
 
 def _write_heatmaps(
@@ -149,21 +153,24 @@ def _write_heatmaps(
     for robot in robots:
         mine = [c for c in gait if c.robot == robot]
         if mine:
-            paths[robot] = write_heatmap(
-                mine,
-                out / f"heatmap_{robot}.png",
-                f"{robot}: % change vs {BASELINE} (paired on courses where both succeeded)",
-                correction=correction,
-                n_tests=m,
+            title = f"{robot}: % change vs {BASELINE} (paired on courses where both succeeded)"
+            paths[robot] = _write(
+                out,
+                f"heatmap_{file_label(robot)}.png",  # a label from the ledger: untrusted
+                lambda tmp, mine=mine, title=title: write_heatmap(
+                    mine, tmp, title, correction=correction, n_tests=m
+                ),
             )
     if morphology:
         reference = morphology[0].reference
-        paths["morphology"] = write_heatmap(
-            morphology,
-            out / "heatmap_morphology.png",
-            f"Morphology: {BASELINE} gait, % change vs {reference} (paired on courses where both succeeded)",
-            correction=correction,
-            n_tests=m,
+        title = (
+            f"Morphology: {BASELINE} gait, % change vs {reference} "
+            "(paired on courses where both succeeded)"
+        )
+        paths["morphology"] = _write(
+            out,
+            "heatmap_morphology.png",
+            lambda tmp: write_heatmap(morphology, tmp, title, correction=correction, n_tests=m),
         )
     return paths
 
@@ -239,6 +246,12 @@ def _versions(
     return list(seen.values())
 
 
-def _write_text(path: Path, text: str) -> Path:
-    path.write_text(text, encoding="utf-8")
+def _write(out: Path, name: str, write: Callable[[Path], object]) -> Path:
+    """``out/name`` written atomically by ``write(tmp)`` (checked to lie inside ``out``)."""
+    path = write_atomic(output_path(out, name), write)
+    assert path is not None
     return path
+
+
+def _write_text(out: Path, name: str, text: str) -> Path:
+    return _write(out, name, lambda tmp: tmp.write_text(text, encoding="utf-8"))

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import importlib
 import json
-import os
 import sys
 import tempfile
 import time
@@ -25,6 +24,7 @@ from microgait.study.executors import Executor, LocalExecutor, TrialFn
 from microgait.study.interrupts import Interrupts
 from microgait.study.jobs import current_versions, expand_jobs, job_label, trial_key
 from microgait.study.ledger import Ledger, ledger_path
+from microgait.study.paths import write_text_atomic
 from microgait.study.results import normalize_result
 
 #: The trial simulation run by default ("module:function", imported when first needed).
@@ -201,14 +201,8 @@ def _write_definition(
         "n_trials": len(keyed),
         "trials": [[key, *job_label(job)] for key, job in keyed],
     }
-    _atomic_write(out / STUDY_FILE, study.to_toml())
-    _atomic_write(out / MANIFEST_FILE, json.dumps(manifest, indent=1) + "\n")
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
+    write_text_atomic(out / STUDY_FILE, study.to_toml())
+    write_text_atomic(out / MANIFEST_FILE, json.dumps(manifest, indent=1) + "\n")
 
 
 class _Progress:

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from microgait.study.ledger import FLAT_COLUMNS
+from microgait.study.paths import output_path, write_atomic
 from microgait.study.results import FAILURE_REASONS
 from microgait.study.stability import (
     StabilitySummary,
@@ -199,25 +200,25 @@ def write_stats_csv(path: Path, comparisons: Sequence[PairedComparison]) -> Path
 
 
 def write_trials_table(out: Path, rows: Sequence[Row]) -> list[Path]:
-    """``trials.csv`` always; ``trials.parquet`` too when pyarrow is importable."""
-    path = out / "trials.csv"
-    with path.open("w", newline="", encoding="utf-8") as f:
-        writer = csv.writer(f)
-        writer.writerow(FLAT_COLUMNS)
-        for row in rows:
-            writer.writerow([_cell(row[k]) for k in FLAT_COLUMNS])
-    files = [path]
+    """``trials.csv`` always; ``trials.parquet`` too when pyarrow is importable (each
+    written atomically, ``paths.write_atomic``)."""
+
+    def write_csv(path: Path) -> None:
+        with path.open("w", newline="", encoding="utf-8") as f:
+            writer = csv.writer(f)
+            writer.writerow(FLAT_COLUMNS)
+            for row in rows:
+                writer.writerow([_cell(row[k]) for k in FLAT_COLUMNS])
+
+    files = [write_atomic(output_path(out, "trials.csv"), write_csv)]
     try:
         import pyarrow as pa
         import pyarrow.parquet as pq
     except ImportError:
-        return files
-    parquet = out / "trials.parquet"
-    pq.write_table(
-        pa.Table.from_pylist([{k: row[k] for k in FLAT_COLUMNS} for row in rows]), parquet
-    )
-    files.append(parquet)
-    return files
+        return [f for f in files if f is not None]
+    table = pa.Table.from_pylist([{k: row[k] for k in FLAT_COLUMNS} for row in rows])
+    files.append(write_atomic(output_path(out, "trials.parquet"), lambda p: pq.write_table(table, p)))
+    return [f for f in files if f is not None]
 
 
 def _num(value: float) -> str:
