@@ -6,59 +6,77 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from microgait.execution.monitor import WrenchMonitor
+from microgait.execution.monitor import MonitorSettings, WrenchMonitor
 from microgait.execution.trial import TrialOptions, TrialRunner
 from microgait.planning.gait import condition_params
 from microgait.robots import load_robot
-from microgait.wrench import ContactModel
-
-
-class _Anchor:
-    def __init__(self, normal) -> None:
-        self.normal = np.asarray(normal, dtype=float)
-
-
-class _Contact:
-    def __init__(self, position, normal) -> None:
-        self.position = np.asarray(position, dtype=float)
-        self.anchor = _Anchor(normal)
 
 
 def _stance():
+    """Four grippers on tilted rails: {limb: (gripper centre, normal, engaged)}."""
     rng = np.random.default_rng(4)
-    names = ("fl", "fr", "rl", "rr")
+    names = ("LF", "RF", "LH", "RH")
     corners = [(0.4, 0.3, 0), (0.4, -0.3, 0), (-0.4, 0.3, 0), (-0.4, -0.3, 0)]
     contacts = {}
     for n, c in zip(names, corners):
         normal = np.array([0.0, 0.0, 1.0]) + 0.2 * rng.normal(size=3)
-        contacts[n] = _Contact(np.array(c) + 0.02 * rng.normal(size=3), normal / np.linalg.norm(normal))
-    return names, contacts
+        normal /= np.linalg.norm(normal)
+        contacts[n] = (np.array(c) + 0.02 * rng.normal(size=3), normal, True)
+    return tuple((n, True) for n in names), contacts
 
 
-def test_lower_bound_never_exceeds_the_margin() -> None:
-    monitor = WrenchMonitor(ContactModel(friction_coefficient=0.5, grasp_force_n=260.0), 10.0, 0.03)
-    names, contacts = _stance()
+def _monitor(model: str = "gripper") -> WrenchMonitor:
+    settings = MonitorSettings(model, 25.0, (0.35, 0.4, 0.3), 10.0)
+    return WrenchMonitor(load_robot("ypp"), settings)
+
+
+@pytest.mark.parametrize("model", ["gripper", "point"])
+def test_lower_bound_never_exceeds_the_margin(model: str) -> None:
+    monitor = _monitor(model)
+    key, contacts = _stance()
     com = np.array([0.0, 0.0, 0.35])
     rng = np.random.default_rng(0)
-    assert monitor.lower_bound(names, com, np.zeros(6)) == -np.inf  # nothing queried yet
-    monitor.margin(names, contacts, com, np.array([5.0, 0.0, 0.0, 0.0, 1.0, 0.0]))
+    assert monitor.lower_bound(key, com, np.zeros(6)) == -np.inf  # nothing queried yet
+    monitor.rebuild(key, contacts, com)
+    monitor.margin(com, np.array([5.0, 0.0, 0.0, 0.0, 1.0, 0.0]))
     gaps = []
     for _ in range(400):
         w = rng.normal(size=6) * rng.choice([1.0, 30.0, 300.0])
         c = com + 0.05 * rng.normal(size=3)  # the COM moves within a stance
-        bound = monitor.lower_bound(names, c, w)
-        fresh = WrenchMonitor(monitor.model, 10.0, 0.03)
-        fresh._set, fresh._key, fresh._reference = monitor._set, names, monitor._reference
-        exact = fresh.margin(names, contacts, c, w)
+        bound = monitor.lower_bound(key, c, w)
+        fresh = _monitor(model)
+        fresh._set, fresh._key, fresh._reference = monitor._set, key, monitor._reference
+        exact = fresh.margin(c, w)
         assert bound <= exact + 1e-9
         gaps.append(exact - bound)
     # the bound is tight near the last queried wrench (it is what makes skipping pay)
     w0 = np.array(monitor._last_wrench)
-    assert monitor.lower_bound(names, com, w0) == pytest.approx(monitor.last_margin, abs=1e-9)
+    assert monitor.lower_bound(key, com, w0) == pytest.approx(monitor.last_margin, abs=1e-9)
     assert max(gaps) > 0.0
     # a new stance forgets the last query
-    monitor.margin(names[:3], contacts, com, np.zeros(6))
-    assert monitor.lower_bound(names, com, np.zeros(6)) == -np.inf
+    three = key[:3]
+    monitor.rebuild(three, contacts, com)
+    monitor.margin(com, np.zeros(6))
+    assert monitor.lower_bound(key, com, np.zeros(6)) == -np.inf
+
+
+def test_the_stance_set_counts_released_grippers_as_friction_only() -> None:
+    """A touching gripper without adhesion adds push and friction, never pull."""
+    monitor = _monitor()
+    key, contacts = _stance()
+    contacts["LF"] = (contacts["LF"][0], np.array([0.0, 0.0, 1.0]), True)
+    com = np.array([0.0, 0.0, 0.35])
+    toward_rails = np.array([[0.0, 0.0, -1.0, 0.0, 0.0, 0.0]])
+    away = -toward_rails
+    monitor.rebuild(key[1:], contacts, com)  # three engaged grippers
+    pull_3, push_3 = monitor._set.support(toward_rails)[0], monitor._set.support(away)[0]
+    released = ((key[0][0], False), *key[1:])
+    monitor.rebuild(released, {**contacts, "LF": (*contacts["LF"][:2], False)}, com)
+    assert monitor._set.n_contacts == 4 and not monitor._set.engaged[0]
+    # still three engaged grippers (same derating): LF adds nothing toward the rails ...
+    assert monitor._set.support(toward_rails)[0] == pytest.approx(pull_3, rel=1e-12)
+    # ... and its cone's 260 N push away from them, derated like the rest
+    assert monitor._set.support(away)[0] == pytest.approx(push_3 + 0.4 * 260.0, rel=1e-9)
 
 
 @pytest.mark.slow

@@ -11,6 +11,7 @@ from microgait.courses import generate_course
 from microgait.courses.anchors import Course
 from microgait.execution.trial import TrialRunner
 from microgait.planning.gait import condition_params
+from microgait.planning.repair import alternative_anchors
 from microgait.planning.stride import PlanningFailure, StridePlanner, select_targets
 from microgait.robots import load_robot
 
@@ -57,14 +58,47 @@ def test_plan_modification_recovers_from_an_unreachable_anchor() -> None:
     nominal = select_targets(runner.course, robot, stance.contacts, runner.gait.stride_length_m)
     blocked = nominal["LF"]
     course = _move_anchor(runner.course, blocked.id, [0.0, 0.0, 3.0])  # 3 m out of reach
-    planner = StridePlanner(robot, course, runner.gait)
+    gait = runner.gait.model_copy(update={"repair_radius_m": 0.45})
+    planner = StridePlanner(robot, course, gait)
     plan = planner.plan(stance)
     assert plan.targets["LF"].id != blocked.id
     assert plan.targets["LF"].side == "left"
-    assert any("LF: anchor pair" in m for m in plan.modifications)
+    goal_x = stance.contacts["LF"].anchor.position[0] + gait.stride_length_m
+    assert abs(plan.targets["LF"].position[0] - goal_x) <= gait.repair_radius_m
+    target_changes = [m for m in plan.modifications if m.from_anchor is not None]
+    assert len(target_changes) == 1
+    change = target_changes[0]
+    assert (change.limb, change.trigger) == ("LF", "ik_failure")
+    assert (change.from_anchor, change.to_anchor) == (blocked.id, plan.targets["LF"].id)
+    assert plan.nominal_failure.startswith("ik_failure: ")
     for name in robot.limb_names:
         if name != "LF":
             assert plan.targets[name].id == nominal[name].id
+
+
+def test_the_default_repair_radius_keeps_the_stride_length() -> None:
+    """With 0.15 m no alternative anchor lies farther from the goal point than half the
+    nominal pair spacing: a refined stride is as long as the nominal rule allows."""
+    robot, runner, stance, _ = _start("ypp", 2)
+    nominal = select_targets(runner.course, robot, stance.contacts, runner.gait.stride_length_m)
+    held = {c.anchor.id for c in stance.contacts.values()}
+    for name in robot.limb_names:
+        current = stance.contacts[name].anchor
+        goal_x = float(current.position[0]) + runner.gait.stride_length_m
+        found = alternative_anchors(runner.course, robot, name, current, nominal[name], goal_x,
+                                    runner.gait.repair_radius_m, held)
+        assert all(abs(a.position[0] - goal_x) <= 0.15 for a in found)
+        assert all(a.id != nominal[name].id and a.id not in held for a in found)
+
+
+def test_fixed_orders_are_never_changed_by_the_modification() -> None:
+    robot, runner, stance, _ = _start("ypp", 2, "trot")
+    nominal = select_targets(runner.course, robot, stance.contacts, runner.gait.stride_length_m)
+    course = _move_anchor(runner.course, nominal["LF"].id, [0.0, 0.0, 3.0])
+    gait = runner.gait.model_copy(update={"repair_radius_m": 0.45})
+    plan = StridePlanner(robot, course, gait).plan(stance)
+    assert plan.schedule.order == ("LF", "RH", "RF", "LH")
+    assert all(m.from_order is None for m in plan.modifications)
 
 
 def test_plan_modification_exhausted_is_a_planning_failure() -> None:

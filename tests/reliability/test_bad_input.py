@@ -148,8 +148,6 @@ NUMERIC_GAIT = [n for n, f in GaitParams.model_fields.items() if f.annotation is
 
 
 def bad_gait_value(name: str) -> st.SearchStrategy:
-    if name == "anchor_search_pairs":
-        return bad_int(0, 5)
     if name == "swing_order":
         return st.one_of(
             SHORT_TEXT.filter(lambda s: s.strip() not in ("opt", "amble", "trot")), st.integers()
@@ -261,7 +259,7 @@ def bad_studies(draw) -> tuple[dict[str, Any], str, bool]:
         return data, f"conditions.{condition}.{key}", False
     if kind == "gait-value":
         name = draw(
-            st.sampled_from([*NUMERIC_GAIT, "anchor_search_pairs", "swing_order", "overlap"])
+            st.sampled_from([*NUMERIC_GAIT, "swing_order", "overlap"])
         )
         data["conditions"][condition][name] = draw(bad_gait_value(name))
         return data, f"conditions.{condition}.{name}", False
@@ -758,7 +756,7 @@ SEED_BAD = st.one_of(
     st.integers(min_value=MAX_SEED + 1).map(str),
     st.sampled_from(["1e3", "0x10", "+3", "1_000", "٣", "3.0", "", " ", "9" * 5000]),
 )
-NUMERIC_SET = [*NUMERIC_GAIT, "anchor_search_pairs"]
+NUMERIC_SET = list(NUMERIC_GAIT)
 
 
 @st.composite
@@ -795,7 +793,6 @@ def bad_set_items(draw) -> tuple[str, str]:
                     isinstance(v, (int, float))
                     and not isinstance(v, bool)
                     and math.isfinite(v)
-                    and not (key == "anchor_search_pairs" and abs(v) > 1e15)
                 )
             )
         )

@@ -14,11 +14,22 @@ Fast fake trials (``reliability_support.fast_fake_trial``) stand in for the simu
 from __future__ import annotations
 
 import json
+import os
 import sqlite3
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
-from reliability_support import FAKE_SLEEP_ENV, FIGURES, fast_fake_trial, invoke
+from reliability_support import (
+    FAKE_SLEEP_ENV,
+    FIGURES,
+    error_line,
+    fast_fake_trial,
+    invoke,
+    ledger_rows,
+)
 
 from microgait.study.config import study_from_dict
 from microgait.study.executors import SerialExecutor
@@ -91,3 +102,52 @@ def test_two_labels_that_sanitize_alike_get_two_heatmaps(tmp_path: Path) -> None
     code, stderr = invoke(["report", str(out)])
     assert code == 0, stderr
     assert len(list(out.glob("heatmap_*.png"))) == 3
+
+
+# -- item 6: one study at a time in a folder -------------------------------------------------
+LOCK_DRIVER = """
+import json, sys
+from microgait.study.config import study_from_dict
+from microgait.study.runner import run_study
+from reliability_support import fast_fake_trial
+run_study(study_from_dict(json.loads(sys.argv[2])), sys.argv[1], workers=1,
+          trial_fn=fast_fake_trial, progress=False, report=False)
+"""
+
+
+def test_a_second_study_in_the_same_folder_is_refused_naming_the_first(tmp_path: Path) -> None:
+    here = Path(__file__).resolve().parent
+    out = tmp_path / "out"
+    data = {**SMALL, "study": {**SMALL["study"], "courses": "0:100"}}
+    env = {
+        **os.environ,
+        "PYTHONPATH": os.pathsep.join([str(here.parents[1] / "src"), str(here)]),
+        FAKE_SLEEP_ENV: "0.1",
+    }
+    first = subprocess.Popen(
+        [sys.executable, "-c", LOCK_DRIVER, str(out), json.dumps(data)],
+        env=env,
+        stderr=subprocess.PIPE,
+    )
+    try:
+        deadline = time.monotonic() + 60
+        while ledger_rows(out) == 0:
+            assert first.poll() is None, first.communicate()
+            assert time.monotonic() < deadline
+            time.sleep(0.05)
+        config = tmp_path / "study.toml"
+        config.write_text(
+            '[study]\ncourses = "0:100"\nrobots = ["ypp", "rpp"]\n[conditions.baseline]\n'
+            '[conditions.speed-slow]\nmax_base_speed_m_s = 0.1\n',
+            encoding="utf-8",
+        )
+        before = ledger_rows(out)
+        line = error_line(*invoke(["study", "--config", str(config), "--out", str(out)]))
+        assert line.startswith("microgait: error: --out: "), line
+        assert f"pid {first.pid}" in line, line
+        assert ledger_rows(out) >= before  # the first study goes on, untouched
+        assert first.poll() is None
+    finally:
+        first.kill()
+        first.wait()
+    FIGURES["study folder: concurrent studies refused"] += 1

@@ -4,9 +4,8 @@ One probe: a random course and start posture, a random subset of 2, 3 or 4 limbs
 their anchors (the others released and lifted clear), the computed-torque controller
 holding the posture, and an external wrench on the base that grows along a random
 direction of the normalized wrench space ``(f, tau / L)`` to a random final size
-(log-uniform) over :data:`RAMP_S`, then holds it for :data:`HOLD_S` (a load beyond the
-stance's capacity keeps accelerating the robot in the hold, so the outcome does not
-hinge on how fast the load grew). The simulation says whether the stance held it:
+(log-uniform) over :data:`RAMP_S`, holds it for :data:`HOLD_S` (as long as the gait's
+two-contact phases), lets it fall, and watches the stance a while longer. The simulation says whether the stance held it:
 
 * **let go**: a holding gripper moved more than :data:`SLIP_M` from where it held, lost
   touch for :data:`LOST_STEPS` steps, or the base was carried more than
@@ -48,8 +47,13 @@ BASE_DRIFT_M = 0.25
 BASE_TILT_RAD = math.radians(15.0)
 #: Lift of a released gripper along its anchor normal before the load [m].
 RETRACT_M = 0.08
-#: Durations [s]: release and lift, settle, load ramp, hold.
-RETRACT_S, SETTLE_S, RAMP_S, HOLD_S = 0.4, 0.4, 1.0, 2.0
+#: Durations [s]: release and lift, settle; the load pulse's rise, hold and fall, and the
+#: watch after it. The pulse lasts as long as the gait's short-support phases (a two-
+#: contact overlap of the baseline lasts 0.2-0.5 s): the monitor judges the motion wrench
+#: at that timescale, and a stance that cannot hold a wrench for good may still carry it
+#: that long (the robot's inertia). ``hold_s`` of :func:`run_probe` probes other scales.
+RETRACT_S, SETTLE_S = 0.4, 0.4
+RAMP_S, HOLD_S, WATCH_S = 0.25, 0.5, 0.5
 #: Range of the final wrench size [N] (normalized space, torques over L = 1 m).
 LOAD_RANGE_N = (10.0, 2000.0)
 
@@ -64,7 +68,8 @@ class ProbeCase:
         normals: (n, 3) their anchor normals. com: (3,) robot COM when the load starts [m].
         direction: (6,) unit direction of the external wrench in (f, tau / L), torque
             about the COM. load_n: final size of the external wrench [N].
-        let_go: the stance did not hold the load; let_go_load_n: the size when it let go.
+        let_go: the stance did not hold the load; let_go_load_n: the size when it let go (or
+            where the pulse stood then).
         why: what let go (a gripper, the base), or "".
     """
 
@@ -92,20 +97,51 @@ def _smoothstep(x: np.ndarray | float) -> np.ndarray | float:
     return x * x * x * (10.0 - 15.0 * x + 6.0 * x * x)
 
 
-def run_probe(robot: RobotSpec, index: int, seed: int, gait: GaitParams | None = None) -> ProbeCase:
-    """Simulate probe ``index`` of the probe set ``seed`` (deterministic)."""
-    gait = gait or GaitParams()
+@dataclass(frozen=True)
+class ProbeSetup:
+    """What one probe loads: the course, posture, holding limbs (indices) and the load."""
+
+    course_seed: int
+    base_height_m: float
+    stance_length_m: float
+    holding: tuple[int, ...]
+    direction: np.ndarray
+    load_n: float
+
+
+def draw_setup(robot: RobotSpec, index: int, seed: int) -> ProbeSetup:
+    """The random set-up of probe ``index`` of probe set ``seed``."""
     rng = np.random.default_rng(np.random.SeedSequence([seed, index]))
     course_seed = int(rng.integers(0, 2**31 - 1))
     height = float(rng.uniform(0.6, 0.9))
     stance_length = float(rng.uniform(0.6, 1.2))
-    n_hold = int(rng.integers(2, 5))
+    n_hold = int(rng.integers(2, min(4, len(robot.limbs)) + 1))
     holding = tuple(sorted(rng.choice(len(robot.limbs), size=n_hold, replace=False).tolist()))
     direction = rng.normal(size=6)
     direction /= np.linalg.norm(direction)
     lo, hi = LOAD_RANGE_N
     load = float(math.exp(rng.uniform(math.log(lo), math.log(hi))))
+    return ProbeSetup(course_seed, height, stance_length, holding, direction, load)
 
+
+def run_probe(
+    robot: RobotSpec,
+    index: int,
+    seed: int,
+    gait: GaitParams | None = None,
+    hold_s: float = HOLD_S,
+    setup: ProbeSetup | None = None,
+) -> ProbeCase:
+    """Simulate probe ``index`` of the probe set ``seed`` (deterministic), or ``setup``.
+
+    The external wrench rises over :data:`RAMP_S`, holds for ``hold_s``, falls over
+    :data:`RAMP_S` and the stance is watched for :data:`WATCH_S` more.
+    """
+    gait = gait or GaitParams()
+    setup = setup or draw_setup(robot, index, seed)
+    course_seed, holding = setup.course_seed, setup.holding
+    height, stance_length = setup.base_height_m, setup.stance_length_m
+    direction, load = np.asarray(setup.direction, dtype=float), setup.load_n
     course = generate_course(course_seed)
     scene = build_scene(robot, course, height, stance_length, gait.grasp_yaw, gait.limb_collisions)
     model, idx = scene.model, scene.index
@@ -147,12 +183,15 @@ def run_probe(robot: RobotSpec, index: int, seed: int, gait: GaitParams | None =
     base_R0 = data.xmat[idx.base_body].reshape(3, 3).copy()
     touch_adr = idx.touch_adr[list(holding)]
     lost = np.zeros(len(holding), dtype=int)
-    n_ramp, n_hold_steps = int(round(RAMP_S / dt)), int(round(HOLD_S / dt))
+    n_ramp, n_hold = int(round(RAMP_S / dt)), int(round(hold_s / dt))
+    n_total = 2 * n_ramp + n_hold + int(round(WATCH_S / dt))
     force_dir, torque_dir = direction[:3], direction[3:]  # torque [N m] per N (L = 1 m)
     let_go_load: float | None = None
     why = ""
-    for s in range(n_ramp + n_hold_steps):
-        size = load * float(_smoothstep(min(1.0, s / n_ramp)))
+    for s in range(n_total):
+        rise = min(1.0, s / n_ramp)
+        fall = min(1.0, max(0.0, (s - n_ramp - n_hold) / n_ramp))
+        size = load * float(_smoothstep(rise) - _smoothstep(fall))
         # the wrench about the robot COM, applied at the base's COM
         f = size * force_dir
         arm = data.xipos[idx.base_body] - com
@@ -233,7 +272,7 @@ def evaluate(
 
 
 #: Calibration grid: patch moment [N m] and derating [-] candidates.
-PATCH_GRID_NM = (0.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 40.0, 60.0, 80.0, 120.0)
+PATCH_GRID_NM = (0.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 40.0, 60.0, 80.0, 120.0, 160.0, 240.0, 320.0)
 DERATING_GRID = tuple(round(0.2 + 0.05 * k, 2) for k in range(17))
 #: Largest false-safe rate a calibration may accept.
 MAX_FALSE_SAFE = 0.02
@@ -306,15 +345,17 @@ def calibrate_many(runs: list[tuple[RobotSpec, list[ProbeCase]]]) -> MonitorSett
 
 
 def run_probes(robot: RobotSpec, n: int, seed: int, workers: int = 1,
-               gait: GaitParams | None = None) -> list[ProbeCase]:
+               gait: GaitParams | None = None, hold_s: float = HOLD_S) -> list[ProbeCase]:
     """Probes ``0..n-1`` of probe set ``seed`` (in ``workers`` processes)."""
     if workers <= 1:
-        return [run_probe(robot, i, seed, gait) for i in range(n)]
+        return [run_probe(robot, i, seed, gait, hold_s) for i in range(n)]
     import concurrent.futures as cf
     import multiprocessing as mp
 
     with cf.ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
-        return list(pool.map(run_probe, [robot] * n, range(n), [seed] * n, [gait] * n))
+        return list(
+            pool.map(run_probe, [robot] * n, range(n), [seed] * n, [gait] * n, [hold_s] * n)
+        )
 
 
 def calibration_plot(cases: list[ProbeCase], margins: list[float] | np.ndarray,

@@ -24,10 +24,11 @@ MAX_PLANNING_RATE_HZ = 1000.0
 #: Longest release or grasp stage [s] (a stage longer than this cannot fit a trial budget).
 MAX_STAGE_TIME_S = 10.0
 
-#: The wrench monitor's calibration (``microgait probe-monitor --calibrate``, seed 1,
-#: 200 probes per robot; docs/wrench.md): patch moment [N m], derating [-], threshold [N].
-MONITOR_PATCH_MOMENT_NM = 80.0
-MONITOR_DERATING = (0.25, 0.25, 0.3)
+#: The wrench monitor's calibration (``microgait probe-monitor --probes 200 --seed 1
+#: --calibrate``: 200 probes per robot, 0.5 s load pulses; docs/wrench.md): effective
+#: patch moment [N m], derating for 2 / 3 / 4+ engaged grippers [-], threshold [N].
+MONITOR_PATCH_MOMENT_NM = 120.0
+MONITOR_DERATING = (0.3, 0.2, 0.2)
 MONITOR_THRESHOLD_N = 0.0
 
 # Numbers are strict: a bool or a string ("0.5") is a wrong type, not a number.
@@ -83,8 +84,12 @@ class GaitParams(BaseModel):
     """Depth into the rail at which the normal approach ends [m] (engages the adhesion)."""
     singularity_threshold: PositiveFloat = 0.02
     """Inverse condition number below which a key-stage configuration is near-singular."""
-    self_collision_margin_m: NonNegFloat = 0.01
-    """Minimum clearance between limb (and base) capsules along a planned stride [m]."""
+    self_collision_margin_m: Annotated[
+        float, Strict(), Field(ge=-0.2, le=0.5, allow_inf_nan=False)
+    ] = 0.01
+    """Minimum clearance between limb (and base) capsules along a planned stride [m]: the
+    planner's self-collision predictor. Negative: the predictor accepts overlaps up to
+    that depth, so the physics decides (to study the predictor)."""
     repair_radius_m: Annotated[float, Strict(), Field(ge=0.0, le=2.0, allow_inf_nan=False)] = 0.15
     """Plan modification: how far from a limb's nominal target point (its anchor's x plus
     the stride length) an alternative target anchor may lie along the course [m]. 0.15 m
