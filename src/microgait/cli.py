@@ -272,9 +272,12 @@ def trial(
               help="Client certificate (PEM) for a tls:// scheduler.")
 @click.option("--tls-key", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Client private key (PEM) for a tls:// scheduler.")
+@click.option("--force", is_flag=True,
+              help="Write into a non-empty folder that is not a study (its report.md, "
+              "trials.csv, ... are overwritten).")
 @_correction_option
 def study(config_path, quick, robots, conditions, courses, workers, out_dir, no_progress,
-          executor_kind, scheduler, tls_ca, tls_cert, tls_key, correction) -> None:
+          executor_kind, scheduler, tls_ca, tls_cert, tls_key, force, correction) -> None:
     """Run a design study (resumable: finished trials are skipped) and write its report."""
     from microgait.study.config import apply_overrides, default_study, load_study, quick_study
     from microgait.study.runner import run_study
@@ -292,7 +295,8 @@ def study(config_path, quick, robots, conditions, courses, workers, out_dir, no_
     definition = apply_overrides(definition, robots=robots, conditions=conditions, courses=courses, workers=workers)
     if executor_kind == "local":
         summary = run_study(
-            definition, out_dir, workers=workers, progress=not no_progress, correction=correction
+            definition, out_dir, workers=workers, progress=not no_progress, correction=correction,
+            force=force, config_path=config_path,
         )
     else:
         from microgait.study.dask_executor import DaskExecutor, TLSFiles
@@ -301,7 +305,8 @@ def study(config_path, quick, robots, conditions, courses, workers, out_dir, no_
         local_workers = None if scheduler else definition.workers
         with DaskExecutor(workers=local_workers, scheduler=scheduler, tls=tls) as executor:
             summary = run_study(
-                definition, out_dir, progress=not no_progress, executor=executor, correction=correction
+                definition, out_dir, progress=not no_progress, executor=executor,
+                correction=correction, force=force, config_path=config_path,
             )
     click.echo(
         f"{summary.total} trials ({summary.skipped} already done, {summary.ran} run) in "
@@ -390,7 +395,9 @@ def probe_monitor(probes: int, seed: int, robot_name: str, workers: int, hold_s:
     result = mp.evaluate(cases, margins, settings.threshold_n)
     result.update(
         robot=",".join(r.name for r in robots), seed=seed, contact_model=settings.contact_model,
-        patch_moment_nm=settings.patch_moment_nm, derating=list(settings.derating),
+        patch_moment_nm=list(settings.patch_moment_nm),
+        force_derating=list(settings.force_derating),
+        torque_derating=list(settings.torque_derating),
         calibrated=calibrate, hold_s=hold_s,
     )
     if plot_path is not None:
@@ -403,9 +410,13 @@ def probe_monitor(probes: int, seed: int, robot_name: str, workers: int, hold_s:
         f"simulation; agreement {result['agreement']:.3f}, false safe "
         f"{result['false_safe_rate']:.3f}, false unsafe {result['false_unsafe_rate']:.3f}"
     )
+    def triple(values: tuple[float, ...]) -> str:
+        return "/".join(f"{v:g}" for v in values)
+
     click.echo(
-        f"monitor: {settings.contact_model}, patch moment {settings.patch_moment_nm:g} N m, "
-        f"derating {', '.join(f'{k:g}' for k in settings.derating)} (2/3/4 grasps), "
+        f"monitor: {settings.contact_model}; for 2/3/4 grasps: patch moment "
+        f"{triple(settings.patch_moment_nm)} N m, force derating "
+        f"{triple(settings.force_derating)}, torque derating {triple(settings.torque_derating)}; "
         f"threshold {settings.threshold_n:g} N"
     )
     for g, row in result["by_grasps"].items():

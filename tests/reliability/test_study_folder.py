@@ -115,7 +115,12 @@ run_study(study_from_dict(json.loads(sys.argv[2])), sys.argv[1], workers=1,
 """
 
 
-def test_a_second_study_in_the_same_folder_is_refused_naming_the_first(tmp_path: Path) -> None:
+def test_a_second_study_in_the_same_folder_is_refused_naming_the_first(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(  # should the second study start, it runs fake trials
+        "microgait.study.runner.DEFAULT_TRIAL_FN", "reliability_support:fast_fake_trial"
+    )
     here = Path(__file__).resolve().parent
     out = tmp_path / "out"
     data = {**SMALL, "study": {**SMALL["study"], "courses": "0:100"}}
@@ -151,3 +156,70 @@ def test_a_second_study_in_the_same_folder_is_refused_naming_the_first(tmp_path:
         first.kill()
         first.wait()
     FIGURES["study folder: concurrent studies refused"] += 1
+
+
+# -- item 14: the user's files -------------------------------------------------------------
+USER_CONFIG = """\
+# my experiment: does a slower base help rpp?  (comments matter to me)
+[study]
+name = "mine"
+courses = "0:2"
+robots = ["rpp"]
+[conditions.baseline]
+[conditions.speed-slow]
+max_base_speed_m_s = 0.1
+"""
+
+
+@pytest.fixture()
+def fake_cli_trials(monkeypatch: pytest.MonkeyPatch) -> None:
+    """``microgait study`` in this process runs fast fake trials."""
+    monkeypatch.setattr(
+        "microgait.study.runner.DEFAULT_TRIAL_FN", "reliability_support:fast_fake_trial"
+    )
+
+
+def test_a_folder_that_is_not_a_study_is_not_overwritten(
+    tmp_path: Path, fake_cli_trials: None
+) -> None:
+    out = tmp_path / "paper-draft"
+    out.mkdir()
+    mine = {"report.md": "# my notes\n", "trials.csv": "a,b\n1,2\n", "study.toml": "x = 1\n"}
+    for name, text in mine.items():
+        (out / name).write_text(text, encoding="utf-8")
+    config = tmp_path / "study.toml"
+    config.write_text(USER_CONFIG, encoding="utf-8")
+    args = ["study", "--config", str(config), "--out", str(out), "--no-progress"]
+    line = error_line(*invoke(args))
+    assert line.startswith("microgait: error: --out: "), line
+    assert "--force" in line, line
+    assert {p.name: p.read_text() for p in out.iterdir()} == mine
+    code, stderr = invoke([*args, "--force"])  # asked for: the study runs there
+    assert code == 0, stderr
+    assert (out / "trials.sqlite").is_file() and (out / "report.md").read_text() != mine["report.md"]
+    FIGURES["study folder: user files kept"] += 1
+
+
+def test_the_input_config_is_never_overwritten(tmp_path: Path, fake_cli_trials: None) -> None:
+    exp = tmp_path / "exp"
+    exp.mkdir()
+    config = exp / "study.toml"
+    config.write_text(USER_CONFIG, encoding="utf-8")
+    args = ["study", "--config", str(config), "--out", str(exp), "--no-progress"]
+    code, stderr = invoke(args)  # a folder holding only its own config is fine
+    assert code == 0, stderr
+    assert config.read_text(encoding="utf-8") == USER_CONFIG
+    code, stderr = invoke([*args, "--courses", "0:3"])  # a resume with a change, too
+    assert code == 0, stderr
+    assert config.read_text(encoding="utf-8") == USER_CONFIG
+    manifest = json.loads((exp / MANIFEST_FILE).read_text())
+    assert manifest["n_trials"] == 6 and manifest["study"]["study"]["courses"] == "0:3"
+    FIGURES["study folder: user files kept"] += 1
+
+
+def test_a_study_folder_is_resumed_without_force(tmp_path: Path, fake_cli_trials: None) -> None:
+    out = make_study(tmp_path / "study")
+    config = tmp_path / "study.toml"
+    config.write_text(USER_CONFIG, encoding="utf-8")
+    code, stderr = invoke(["study", "--config", str(config), "--out", str(out), "--no-progress"])
+    assert code == 0, stderr

@@ -10,17 +10,17 @@ from __future__ import annotations
 import importlib
 import json
 import sys
-import tempfile
 import time
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Self
 
-from microgait.errors import ConfigError, MicrogaitError, StudyInterrupted
+from microgait.errors import MicrogaitError, StudyInterrupted
 from microgait.study.config import StudyDefinition
 from microgait.study.corrections import Correction
-from microgait.study.executors import Executor, LocalExecutor, TrialFn
+from microgait.study.executors import Executor, Job, LocalExecutor, TrialFn
+from microgait.study.folder import StudyLock, prepare_out_dir, same_file
 from microgait.study.interrupts import Interrupts
 from microgait.study.jobs import current_versions, expand_jobs, job_label, trial_key
 from microgait.study.ledger import Ledger, ledger_path
@@ -63,6 +63,8 @@ def run_study(
     executor: Executor | None = None,
     report: bool = True,
     correction: Correction | str = Correction.NONE,
+    force: bool = False,
+    config_path: str | Path | None = None,
 ) -> StudySummary:
     """Run every trial of ``study`` that ``out_dir``'s ledger does not hold yet.
 
@@ -79,9 +81,13 @@ def run_study(
         report: write the report (``report.write_report``) at the end.
         correction: the report's multiple-comparison correction (``none``: the paper's
             uncorrected paired t-test; ``holm``; ``bh``).
+        force: write into a non-empty folder that is not a study (``folder.prepare_out_dir``).
+        config_path: the study file the definition came from; when it is ``DIR/study.toml``
+            it is left as the user wrote it (``manifest.json`` holds the definition run).
 
     Raises:
-        ConfigError: ``--out`` not creatable or not writable, or a robot that does not load.
+        ConfigError: ``--out`` not creatable, not writable, holding someone else's files,
+            or locked by another study; a robot that does not load.
         MicrogaitError: the trial function cannot be imported.
         StudyInterrupted: SIGTERM, SIGINT or SIGHUP arrived; the workers were stopped and
             every finished trial is in the ledger (the message says how many).
@@ -89,45 +95,28 @@ def run_study(
     """
     correction = Correction(correction)
     started = time.perf_counter()
-    out = check_out_dir(out_dir)
+    keep = [Path(config_path)] if config_path is not None else []
+    out = prepare_out_dir(out_dir, force=force, keep=keep)
     jobs = expand_jobs(study)
     versions = current_versions()
     keyed = [(trial_key(job, versions), job) for job in jobs]
     fn = resolve_trial_fn(trial_fn)
-    with Ledger(ledger_path(out)) as ledger:
-        _write_definition(out, study, versions, keyed)
-        finished = ledger.finished_keys()
-        todo = [(key, job) for key, job in keyed if key not in finished]
-        key_of = {job_label(job): key for key, job in todo}
-        if executor is None:
-            executor = LocalExecutor(workers or study.workers)
-        study_keys = {key for key, _ in keyed}
-        try:
-            with Interrupts() as interrupts, _Progress(len(todo), enabled=progress) as bar:
-                results = executor.submit_all([job for _, job in todo], fn)
-                try:
-                    for job, raw in results:
-                        result = normalize_result(job, raw)
-                        with interrupts.deferred():  # a signal waits for the commit
-                            ledger.record(key_of[job_label(job)], job, result)
-                        bar.advance(result["success"])
-                finally:
-                    _close(results)  # the executor's pool ends (and kills its workers) now
-        except StudyInterrupted as stop:
-            saved = len(study_keys & ledger.finished_keys())
-            raise StudyInterrupted(
-                stop.signum,
-                f"interrupted by {stop.signal_name}: {saved} of {len(keyed)} trials saved in "
-                f"{out} ({saved - (len(keyed) - len(todo))} run now); run the same command "
-                f"again to resume",
-            ) from None
-        rows = [row for row in ledger.rows() if row["key"] in study_keys]
-    reasons = Counter(row["failure_reason"] for row in rows if not row["success"])
-    files: tuple[Path, ...] = ()
-    if report:
-        from microgait.study.report import write_report
+    with StudyLock(out):
+        with Ledger(ledger_path(out)) as ledger:
+            _write_definition(out, study, versions, keyed, keep)
+            finished = ledger.finished_keys()
+            todo = [(key, job) for key, job in keyed if key not in finished]
+            if executor is None:
+                executor = LocalExecutor(workers or study.workers)
+            _run_todo(out, ledger, executor, fn, todo, keyed, progress)
+            study_keys = {key for key, _ in keyed}
+            rows = [row for row in ledger.rows() if row["key"] in study_keys]
+        files: tuple[Path, ...] = ()
+        if report:
+            from microgait.study.report import write_report
 
-        files = tuple(write_report(out, correction))
+            files = tuple(write_report(out, correction))
+    reasons = Counter(row["failure_reason"] for row in rows if not row["success"])
     return StudySummary(
         out_dir=out,
         total=len(keyed),
@@ -141,6 +130,43 @@ def run_study(
     )
 
 
+def _run_todo(
+    out: Path,
+    ledger: Ledger,
+    executor: Executor,
+    fn: TrialFn,
+    todo: list[tuple[str, Job]],
+    keyed: list[tuple[str, Job]],
+    progress: bool,
+) -> None:
+    """Run the missing trials and record each as it finishes.
+
+    Raises:
+        StudyInterrupted: a signal; the message says how many trials are saved.
+    """
+    key_of = {job_label(job): key for key, job in todo}
+    study_keys = {key for key, _ in keyed}
+    try:
+        with Interrupts() as interrupts, _Progress(len(todo), enabled=progress) as bar:
+            results = executor.submit_all([job for _, job in todo], fn)
+            try:
+                for job, raw in results:
+                    result = normalize_result(job, raw)
+                    with interrupts.deferred():  # a signal waits for the commit
+                        ledger.record(key_of[job_label(job)], job, result)
+                    bar.advance(result["success"])
+            finally:
+                _close(results)  # the executor's pool ends (and kills its workers) now
+    except StudyInterrupted as stop:
+        saved = len(study_keys & ledger.finished_keys())
+        raise StudyInterrupted(
+            stop.signum,
+            f"interrupted by {stop.signal_name}: {saved} of {len(keyed)} trials saved in "
+            f"{out} ({saved - (len(keyed) - len(todo))} run now); run the same command "
+            f"again to resume",
+        ) from None
+
+
 def _close(results: Any) -> None:
     """Close an executor's result generator (runs its clean-up at once, not at GC)."""
     close = getattr(results, "close", None)
@@ -148,25 +174,14 @@ def _close(results: Any) -> None:
         close()
 
 
-def check_out_dir(out_dir: str | Path) -> Path:
-    """Create ``out_dir`` if needed and check that files can be written in it.
+def check_out_dir(out_dir: str | Path, force: bool = False) -> Path:
+    """Create ``out_dir`` if needed and check that a study may write there
+    (:func:`microgait.study.folder.prepare_out_dir`).
 
     Raises:
         ConfigError: naming ``--out``.
     """
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise ConfigError("--out", f"{out} exists and is not a directory")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        raise ConfigError("--out", f"cannot create {out}: {error.strerror or error}") from None
-    try:
-        with tempfile.NamedTemporaryFile(dir=out, prefix=".write-check-"):
-            pass
-    except OSError as error:
-        raise ConfigError("--out", f"cannot write in {out}: {error.strerror or error}") from None
-    return out
+    return prepare_out_dir(out_dir, force=force)
 
 
 def resolve_trial_fn(trial_fn: TrialFn | str | None) -> TrialFn:
@@ -189,9 +204,15 @@ def resolve_trial_fn(trial_fn: TrialFn | str | None) -> TrialFn:
 
 
 def _write_definition(
-    out: Path, study: StudyDefinition, versions: dict[str, str], keyed: list[tuple[str, dict]]
+    out: Path,
+    study: StudyDefinition,
+    versions: dict[str, str],
+    keyed: list[tuple[str, dict]],
+    keep: list[Path],
 ) -> None:
-    """``study.toml`` (reload it to rerun) and ``manifest.json`` (versions, trial keys)."""
+    """``study.toml`` (reload it to rerun) and ``manifest.json`` (versions, trial keys).
+
+    ``study.toml`` is not written when it is one of ``keep`` (the user's input config)."""
     manifest: dict[str, Any] = {
         "study": study.to_dict(),
         "versions": versions,
@@ -201,7 +222,8 @@ def _write_definition(
         "n_trials": len(keyed),
         "trials": [[key, *job_label(job)] for key, job in keyed],
     }
-    write_text_atomic(out / STUDY_FILE, study.to_toml())
+    if not any(same_file(out / STUDY_FILE, path) for path in keep):
+        write_text_atomic(out / STUDY_FILE, study.to_toml())
     write_text_atomic(out / MANIFEST_FILE, json.dumps(manifest, indent=1) + "\n")
 
 
