@@ -318,12 +318,15 @@ def study(config_path, quick, robots, conditions, courses, workers, out_dir, no_
 
 @main.command()
 @click.argument("out_dir", type=click.Path(file_okay=False, path_type=Path))
+@click.option("--out", "dest", type=click.Path(file_okay=False, path_type=Path), default=None,
+              help="Write the report files here (default: the study directory; use it for a "
+              "study on read-only storage).")
 @_correction_option
-def report(out_dir: Path, correction: str) -> None:
+def report(out_dir: Path, dest: Path | None, correction: str) -> None:
     """(Re)write the report of a study directory: tables, statistics, heatmaps."""
     from microgait.study.report import write_report
 
-    for path in write_report(out_dir, correction):
+    for path in write_report(out_dir, correction, dest=dest):
         click.echo(str(path))
 
 

@@ -87,26 +87,33 @@ def _longest_run(column: np.ndarray) -> int:
 
 @dataclass(frozen=True)
 class MonitorSettings:
-    """The wrench monitor's model: ``gripper`` (patch moments, derating) or ``point``."""
+    """The wrench monitor's model: ``gripper`` (patch moments, derating) or ``point``.
+
+    The gripper model's numbers are per number of engaged grippers, (2 or fewer, 3, 4 or
+    more): the effective patch moment [N m] and the load-sharing deratings of forces and
+    of torques [-]. ``threshold_n``: the residual the monitor tolerates [N].
+    """
 
     contact_model: str = "gripper"
-    patch_moment_nm: float = 0.0
-    #: load-sharing derating for 2, 3 and 4 or more engaged grippers
-    derating: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    patch_moment_nm: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    force_derating: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    torque_derating: tuple[float, float, float] = (1.0, 1.0, 1.0)
     threshold_n: float = 0.0
 
     @classmethod
     def of(cls, gait: GaitParams) -> MonitorSettings:
         return cls(
             gait.monitor_contact_model,
-            gait.monitor_patch_moment_nm,
-            (gait.monitor_derating_2, gait.monitor_derating_3, gait.monitor_derating_4),
+            tuple(gait.monitor_patch_moment_nm),
+            tuple(gait.monitor_force_derating),
+            tuple(gait.monitor_torque_derating),
             gait.wrench_residual_threshold_n,
         )
 
-    def derating_for(self, engaged: int) -> float:
-        """The derating of a stance with ``engaged`` engaged grippers (<= 2: the first)."""
-        return self.derating[min(max(engaged, 2), 4) - 2]
+    @staticmethod
+    def column(engaged: int) -> int:
+        """Which entry applies to a stance of ``engaged`` engaged grippers."""
+        return min(max(engaged, 2), 4) - 2
 
 
 def stance_wrench_set(
@@ -131,9 +138,11 @@ def stance_wrench_set(
     model = ContactModel(friction_coefficient=g.friction, grasp_force_n=g.grasp_force_n)
     if settings.contact_model == "point":
         return FeasibleWrenchSet(points[engaged], normals[engaged], model, reference=reference)
+    k = settings.column(int(np.sum(engaged)))
     return GripperWrenchSet(
-        points, normals, model, engaged=engaged, patch_moment_nm=settings.patch_moment_nm,
-        derating=settings.derating_for(int(np.sum(engaged))), reference=reference,
+        points, normals, model, engaged=engaged, patch_moment_nm=settings.patch_moment_nm[k],
+        derating=settings.force_derating[k], reference=reference,
+        torque_derating=settings.torque_derating[k],
     )
 
 

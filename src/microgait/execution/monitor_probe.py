@@ -271,11 +271,14 @@ def evaluate(
     }
 
 
-#: Calibration grid: patch moment [N m] and derating [-] candidates.
-PATCH_GRID_NM = (0.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 40.0, 60.0, 80.0, 120.0, 160.0, 240.0, 320.0)
-DERATING_GRID = tuple(round(0.2 + 0.05 * k, 2) for k in range(17))
-#: Largest false-safe rate a calibration may accept.
+#: Calibration grid: effective patch moment [N m] and derating [-] candidates.
+PATCH_GRID_NM = (0.0, 10.0, 20.0, 40.0, 60.0, 80.0, 120.0, 160.0, 240.0)
+DERATING_GRID = tuple(round(0.1 * k, 1) for k in range(1, 11))
+#: Largest false-safe rate a calibration may accept (for each stance size).
 MAX_FALSE_SAFE = 0.02
+#: How much worse a false "safe" verdict (a detachment the monitor missed) counts than a
+#: false alarm in the calibration's cost (the targets: <= 2 % against <= 5 %).
+FALSE_SAFE_WEIGHT = 3.0
 
 
 def calibrate(cases: list[ProbeCase], robot: RobotSpec) -> MonitorSettings:
@@ -284,64 +287,58 @@ def calibrate(cases: list[ProbeCase], robot: RobotSpec) -> MonitorSettings:
 
 
 def calibrate_many(runs: list[tuple[RobotSpec, list[ProbeCase]]]) -> MonitorSettings:
-    """Fit the gripper model's patch moment and per-grasp-count deratings to probes.
+    """Fit the gripper model to probe outcomes, separately for 2, 3 and 4 grasps.
 
-    Over :data:`PATCH_GRID_NM` x :data:`DERATING_GRID` (one derating per number of
-    grasps, 2, 3 and 4), it maximizes the agreement subject to a false-safe rate of at
-    most :data:`MAX_FALSE_SAFE`; ties go to the larger deratings (the least conservative
-    set the data allow), then the smaller moment. The threshold stays at the set's
-    boundary (0 N): the derating is what the data calibrate.
+    For each stance size, over :data:`PATCH_GRID_NM` x :data:`DERATING_GRID` squared
+    (patch moment, force derating, torque derating), it minimizes the misclassification
+    cost (false alarms + :data:`FALSE_SAFE_WEIGHT` x missed detachments) subject to a
+    false-safe rate of at most :data:`MAX_FALSE_SAFE`; ties go to the larger deratings
+    (the least conservative set the data allow), then the smaller moment. A verdict is
+    exact membership: ``w`` lies in ``A W`` iff ``A^-1 w`` lies in ``W``. The threshold
+    stays at the set's boundary (0 N). Sizes without probes keep (0, 1, 1).
 
     Raises:
-        ValueError: no combination meets the false-safe limit.
+        ValueError: a stance size for which no combination meets the false-safe limit.
     """
-    import itertools
-
-    cases = [c for _, robot_cases in runs for c in robot_cases]
-    robots = [robot for robot, robot_cases in runs for _ in robot_cases]
-    let_go = np.array([c.let_go for c in cases])
-    grasps = np.array([min(len(c.holding), 4) for c in cases])
-    counts = sorted(set(grasps.tolist()))
-    tables = []
-    for c, robot in zip(cases, robots):
-        ws = stance_wrench_set(
-            c.points, c.normals, np.ones(len(c.points), dtype=bool), c.com, robot,
-            MonitorSettings("gripper", 0.0, (1.0, 1.0, 1.0), 0.0),
-        )
-        t = ws._default_table
-        w = c.required_wrench.copy()
-        w[3:] /= t.characteristic_length_m
-        moment = np.linalg.norm(t.directions[:, 3:], axis=1) * len(c.points)
-        tables.append((t.support, moment / t.characteristic_length_m, t.directions @ w))
-    best: tuple | None = None
-    for m_patch in PATCH_GRID_NM:
-        per: dict[int, list[tuple[float, int, int]]] = {}
-        for g in counts:
-            sel = np.flatnonzero(grasps == g)
-            rows = []
-            for kappa in DERATING_GRID:
-                margins = np.array([
-                    np.min(kappa * (tables[i][0] + m_patch * tables[i][1]) - tables[i][2])
-                    for i in sel
-                ])
-                inside = margins >= 0.0
-                rows.append((kappa, int((inside == ~let_go[sel]).sum()),
-                             int((inside & let_go[sel]).sum())))
-            per[g] = rows
-        for combo in itertools.product(*(per[g] for g in counts)):
-            agree = sum(r[1] for r in combo)
-            false_safe = sum(r[2] for r in combo)
-            if false_safe > MAX_FALSE_SAFE * len(cases):
-                continue
-            key = (agree, -false_safe, sum(r[0] for r in combo), -m_patch)
-            if best is None or key > best[0]:
-                kappas = {g: r[0] for g, r in zip(counts, combo)}
-                best = (key, m_patch, kappas)
-    if best is None:
-        raise ValueError("no calibration meets the false-safe limit")
-    _, m_patch, kappas = best
-    derating = tuple(kappas.get(g, 1.0) for g in (2, 3, 4))
-    return MonitorSettings("gripper", float(m_patch), derating, 0.0)  # type: ignore[arg-type]
+    rows: dict[int, list[tuple]] = {}
+    for robot, robot_cases in runs:
+        for c in robot_cases:
+            ws = stance_wrench_set(
+                c.points, c.normals, np.ones(len(c.points), dtype=bool), c.com, robot,
+                MonitorSettings("gripper"),
+            )
+            t = ws._default_table
+            w = c.required_wrench.copy()
+            w[3:] /= t.characteristic_length_m
+            moment = np.linalg.norm(t.directions[:, 3:], axis=1) * len(c.points)
+            rows.setdefault(MonitorSettings.column(len(c.holding)), []).append((
+                t.support, moment / t.characteristic_length_m, t.directions[:, :3] @ w[:3],
+                t.directions[:, 3:] @ w[3:], c.let_go,
+            ))
+    moments, forces, torques = [0.0, 0.0, 0.0], [1.0, 1.0, 1.0], [1.0, 1.0, 1.0]
+    for k, group in rows.items():
+        let_go = np.array([r[4] for r in group])
+        best: tuple | None = None
+        for m_patch in PATCH_GRID_NM:
+            for kf in DERATING_GRID:
+                for kt in DERATING_GRID:
+                    inside = np.array([
+                        np.min(h + m_patch * tn - pf / kf - pt / kt) >= 0.0
+                        for h, tn, pf, pt, _ in group
+                    ])
+                    false_safe = float(np.mean(inside & let_go))
+                    if false_safe > MAX_FALSE_SAFE:
+                        continue
+                    cost = int((~inside & ~let_go).sum()) + FALSE_SAFE_WEIGHT * int(
+                        (inside & let_go).sum()
+                    )
+                    key = (-cost, kf + kt, -m_patch)
+                    if best is None or key > best[0]:
+                        best = (key, m_patch, kf, kt)
+        if best is None:
+            raise ValueError(f"no calibration meets the false-safe limit for {k + 2} grasps")
+        _, moments[k], forces[k], torques[k] = best
+    return MonitorSettings("gripper", tuple(moments), tuple(forces), tuple(torques), 0.0)  # type: ignore[arg-type]
 
 
 def run_probes(robot: RobotSpec, n: int, seed: int, workers: int = 1,

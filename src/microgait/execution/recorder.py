@@ -22,11 +22,20 @@ from microgait.robots.spec import AXIS_VECTORS, RobotSpec
 class StrideRecorder:
     """Buffers of one stride and the momentum history the 0.1 s filter needs."""
 
-    def __init__(self, model: mujoco.MjModel, index: RobotIndex, robot: RobotSpec) -> None:
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        index: RobotIndex,
+        robot: RobotSpec,
+        monitor_window_s: float = WB_FILTER_WINDOW_S,
+    ) -> None:
         self.index = index
         self.mass = robot.total_mass_kg
         self.dt = float(model.opt.timestep)
         self.window = int(round(WB_FILTER_WINDOW_S / self.dt))
+        #: the wrench monitor's averaging window [steps]
+        self.monitor_window = max(1, int(round(monitor_window_s / self.dt)))
+        self._keep = max(self.window, self.monitor_window)
         self.n_sens = model.nsensordata
         self.n_limbs = len(robot.limbs)
         self.n_joints = 6 * self.n_limbs
@@ -64,19 +73,20 @@ class StrideRecorder:
         out[:, 3:] = self.sens[lo:hi, j : j + 3]
         return out
 
-    def filtered_wrench(self, s: int) -> np.ndarray | None:
+    def filtered_wrench(self, s: int, window: int | None = None) -> np.ndarray | None:
         """Whole-body motion-induced wrench at step s of this stride (world; torque about
-        the COM): the 0.1 s moving average of the momentum derivative, or None while
-        fewer than 0.1 s have been simulated."""
+        the COM): the moving average of the momentum derivative over ``window`` steps
+        (default the metric's 0.1 s), or None while fewer have been simulated."""
+        window = self.window if window is None else window
         now = self.momenta(s, s + 1)[0]
-        back = s - self.window
+        back = s - window
         if back >= 0:
             then = self.momenta(back, back + 1)[0]
         elif len(self._history) >= -back:
             then = self._history[back]
         else:
             return None
-        return (now - then) / (self.window * self.dt)
+        return (now - then) / (window * self.dt)
 
     def swing_wrench(self, lo: int, hi: int) -> np.ndarray:
         """(n, 6) wrench from the limbs in free swing to the base (base frame, torque about
@@ -110,6 +120,6 @@ class StrideRecorder:
             self.qvel[:n],
             self.swing_wrench(0, n),
         )
-        tail = self.momenta(max(0, n - self.window), n)
-        self._history = np.vstack([self._history, tail])[-self.window :]
+        tail = self.momenta(max(0, n - self._keep), n)
+        self._history = np.vstack([self._history, tail])[-self._keep :]
         self.written = 0

@@ -224,7 +224,7 @@ class TrialRunner:
         self.nominal_failure: str | None = None
         # per limb: the anchors its gripper may touch this stride (held, targeted)
         self._stride_anchors: list[tuple[Any, Any]] = []
-        self.recorder = StrideRecorder(self.model, self.index, robot)
+        self.recorder = StrideRecorder(self.model, self.index, robot, gait.monitor_window_s)
         self.collisions = CollisionWatch(self.model, robot, self.course)
         self.steps = 0
         self.strides = 0
@@ -467,7 +467,7 @@ class TrialRunner:
             collision = self.collisions.check(data)
             if collision is not None:
                 raise _TrialEnd(collision.reason, collision.detail)
-        self._check_wrench(contacts, rec.filtered_wrench(n_done - 1))
+        self._check_wrench(contacts, rec.filtered_wrench(n_done - 1, rec.monitor_window))
         if frame_every and self.steps % frame_every < CHUNK_STEPS:
             opts.frame_callback(self.model, data)
         if self.steps % progress_every < CHUNK_STEPS:

@@ -24,18 +24,26 @@ MAX_PLANNING_RATE_HZ = 1000.0
 #: Longest release or grasp stage [s] (a stage longer than this cannot fit a trial budget).
 MAX_STAGE_TIME_S = 10.0
 
-#: The wrench monitor's calibration (``microgait probe-monitor --probes 200 --seed 1
-#: --calibrate``: 200 probes per robot, 0.5 s load pulses; docs/wrench.md): effective
-#: patch moment [N m], derating for 2 / 3 / 4+ engaged grippers [-], threshold [N].
-MONITOR_PATCH_MOMENT_NM = 120.0
-MONITOR_DERATING = (0.3, 0.2, 0.2)
+#: The wrench monitor's calibration against simulated detachment (probe sets 1 and 2,
+#: 200 probes per robot each, 0.5 s load pulses; docs/wrench.md), for stances of 2 (or
+#: fewer), 3 and 4+ engaged grippers: effective patch moment [N m], force and torque
+#: deratings [-]; the threshold is the set's boundary [N].
+MONITOR_PATCH_MOMENT_NM = (120.0, 120.0, 0.0)
+MONITOR_FORCE_DERATING = (0.4, 0.2, 0.8)
+MONITOR_TORQUE_DERATING = (0.2, 0.2, 0.3)
 MONITOR_THRESHOLD_N = 0.0
+#: The monitor's averaging window [s]: the calibration probe's load pulse (0.5 s hold).
+MONITOR_WINDOW_S = 0.5
 
 # Numbers are strict: a bool or a string ("0.5") is a wrong type, not a number.
 PositiveFloat = Annotated[float, Strict(), Field(gt=0.0, allow_inf_nan=False)]
 NonNegFloat = Annotated[float, Strict(), Field(ge=0.0, allow_inf_nan=False)]
 Fraction = Annotated[float, Strict(), Field(ge=0.0, le=1.0, allow_inf_nan=False)]
 Derating = Annotated[float, Strict(), Field(gt=0.0, le=1.0, allow_inf_nan=False)]
+MomentNm = Annotated[float, Strict(), Field(ge=0.0, le=1000.0, allow_inf_nan=False)]
+#: One value per stance size: 2 (or fewer), 3, 4 or more engaged grippers.
+PerGraspCount = tuple[MomentNm, MomentNm, MomentNm]
+PerGraspDerating = tuple[Derating, Derating, Derating]
 StageTime = Annotated[float, Strict(), Field(gt=0.0, le=MAX_STAGE_TIME_S, allow_inf_nan=False)]
 
 SwingOrderPolicy = Literal["opt", "amble", "trot"]
@@ -111,16 +119,19 @@ class GaitParams(BaseModel):
     """The wrench monitor's feasible set: "gripper" (point contacts plus each engaged
     gripper's patch moment, derated for load sharing: calibrated against simulated
     detachment, ``microgait probe-monitor``) or "point" (the score's point-contact set)."""
-    monitor_patch_moment_nm: Annotated[
-        float, Strict(), Field(ge=0.0, le=1000.0, allow_inf_nan=False)
-    ] = MONITOR_PATCH_MOMENT_NM
-    """Moment capacity of an engaged gripper's contact patch in the monitor's set [N m]."""
-    monitor_derating_2: Derating = MONITOR_DERATING[0]
-    """Load-sharing derating of the monitor's set with two engaged grippers (or fewer) [-]."""
-    monitor_derating_3: Derating = MONITOR_DERATING[1]
-    """... with three engaged grippers [-]."""
-    monitor_derating_4: Derating = MONITOR_DERATING[2]
-    """... with four or more engaged grippers [-] (the set is scaled by the factor)."""
+    monitor_patch_moment_nm: PerGraspCount = MONITOR_PATCH_MOMENT_NM
+    """Effective moment capacity of an engaged gripper's patch in the monitor's set, for
+    stances of 2 (or fewer), 3 and 4+ engaged grippers [N m]."""
+    monitor_force_derating: PerGraspDerating = MONITOR_FORCE_DERATING
+    """Load-sharing derating of the monitor's set in force, for 2, 3 and 4+ grasps [-]."""
+    monitor_torque_derating: PerGraspDerating = MONITOR_TORQUE_DERATING
+    """Load-sharing derating of the monitor's set in torque, for 2, 3 and 4+ grasps [-]."""
+    monitor_window_s: Annotated[
+        float, Strict(), Field(ge=0.001, le=5.0, allow_inf_nan=False)
+    ] = MONITOR_WINDOW_S
+    """Averaging window of the motion wrench the monitor checks [s]: the momentum change
+    over it. The probe's load pulse (0.5 s) is the timescale its calibration holds for;
+    the whole-body wrench metric keeps the paper's 0.1 s."""
     wrench_residual_threshold_n: Annotated[
         float, Strict(), Field(ge=-1000.0, le=10000.0, allow_inf_nan=False)
     ] = MONITOR_THRESHOLD_N
@@ -189,6 +200,7 @@ def condition_params(name: str, overrides: dict[str, Any] | None = None) -> Gait
 #: GaitParams fields that ``--set`` passes on as text, and those it reads as booleans.
 _TEXT_FIELDS = ("swing_order", "overlap", "grasp_yaw", "monitor_contact_model", "repair_triggers")
 _BOOL_FIELDS = ("limb_collisions",)
+_TUPLE_FIELDS = ("monitor_patch_moment_nm", "monitor_force_derating", "monitor_torque_derating")
 
 
 def parse_set_option(items: tuple[str, ...] | list[str]) -> dict[str, Any]:
@@ -204,7 +216,17 @@ def parse_set_option(items: tuple[str, ...] | list[str]) -> dict[str, Any]:
             raise ConfigError(f"--set {key}", "unknown gait parameter")
         raw = raw.strip()
         value: Any = raw
-        if key in _BOOL_FIELDS:
+        if key in _TUPLE_FIELDS:
+            value = []
+            for part in raw.split(","):
+                try:
+                    number = float(part)
+                except ValueError:
+                    raise ConfigError(f"--set {key}", f"must be 3 numbers a,b,c, got {raw!r}") from None
+                if not math.isfinite(number):
+                    raise ConfigError(f"--set {key}", f"must be finite, got {raw!r}")
+                value.append(number)
+        elif key in _BOOL_FIELDS:
             if raw.lower() not in ("true", "false"):
                 raise ConfigError(f"--set {key}", f"must be true or false, got {raw!r}")
             value = raw.lower() == "true"

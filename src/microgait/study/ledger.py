@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import datetime as dt
 import json
+import os
 import sqlite3
 from collections.abc import Mapping
 from pathlib import Path
@@ -54,6 +55,19 @@ COLUMNS: dict[str, str] = {
     "result_json": "TEXT NOT NULL",
     "created_at": "TEXT NOT NULL",
 }
+#: The columns of a version-1 ledger (before the stability columns).
+V1_COLUMNS: tuple[str, ...] = tuple(c for c in COLUMNS if c not in DERIVED_COLUMNS)
+#: Types the label columns of every row must have when read back.
+_ROW_TYPES: dict[str, tuple[type, ...]] = {
+    "key": (str,),
+    "robot": (str,),
+    "condition": (str,),
+    "course_seed": (int,),
+    "study_seed": (int,),
+    "success": (int,),
+}
+#: Most problems ``PRAGMA quick_check`` lists.
+_CHECK_LINES = 5
 #: The flat columns (everything but the full result JSON).
 FLAT_COLUMNS: tuple[str, ...] = tuple(c for c in COLUMNS if c != "result_json")
 
@@ -66,6 +80,24 @@ _INSERT = (
     f"INSERT OR IGNORE INTO trials ({', '.join(COLUMNS)}) "
     f"VALUES ({', '.join('?' for _ in COLUMNS)})"
 )
+
+
+class LedgerError(ConfigError):
+    """A ledger that cannot be opened, read or written: damaged, of the wrong shape, or on
+    full or read-only storage. The field is the file's path."""
+
+
+def job_label_text(job: Mapping[str, Any]) -> str:
+    """``robot/condition/course`` of a job, for messages."""
+    return f"{job.get('robot_name')}/{job.get('condition')}/{job.get('course_seed')}"
+
+
+def _read_only_mount(folder: Path) -> bool:
+    """Whether ``folder`` lies on a read-only file system (where even root cannot write)."""
+    try:
+        return bool(os.statvfs(folder).f_flag & os.ST_RDONLY)
+    except (OSError, AttributeError):  # no statvfs (Windows)
+        return False
 
 
 def ledger_path(out_dir: str | Path) -> Path:
@@ -95,37 +127,112 @@ class Ledger:
         opened: sqlite3.Connection | None = None
         try:
             if readonly:
-                uri = f"{self.path.resolve().as_uri()}?mode=ro"
-                opened = sqlite3.connect(uri, uri=True, timeout=_BUSY_TIMEOUT_S)
+                opened = self._connect_readonly()
             else:
                 opened = sqlite3.connect(self.path, timeout=_BUSY_TIMEOUT_S)
             self._conn = opened
             version = self._user_version()
             known = READABLE_VERSIONS if readonly else (0, *READABLE_VERSIONS)
             if version not in known:
-                self._conn.close()
-                raise ConfigError(
+                raise LedgerError(
                     str(self.path), f"ledger schema version {version}, expected {SCHEMA_VERSION}"
                 )
+            self._check_integrity()
+            self._check_columns(version)
             if not readonly:
                 self._conn.execute("PRAGMA journal_mode=WAL")
                 self._conn.execute("PRAGMA synchronous=FULL")
                 if version < SCHEMA_VERSION:
                     self._upgrade()
             present = self._table_columns()
-        except (sqlite3.Error, ValueError) as error:  # ValueError: a migrated row's bad JSON
+        except ConfigError:
             if opened is not None:
                 opened.close()
-            raise ConfigError(str(self.path), f"cannot open the trial ledger: {error}") from None
+            raise
+        except (sqlite3.Error, ValueError, TypeError) as error:  # a migrated row's bad JSON
+            if opened is not None:
+                opened.close()
+            raise LedgerError(str(self.path), f"cannot open the trial ledger: {error}") from None
         #: Derived columns this (read-only, older) ledger lacks: computed from result_json.
         self._derived_on_read = tuple(c for c in DERIVED_COLUMNS if c not in present)
         self._conn.row_factory = sqlite3.Row
+
+    def _connect_readonly(self) -> sqlite3.Connection:
+        """A read-only connection (``mode=ro``). In a folder that cannot be written (a
+        read-only mount, another user's files) SQLite cannot create the WAL index, so the
+        file is opened ``immutable`` instead, unless a WAL file holds trials not yet
+        copied into it (those would be missed)."""
+        uri = self.path.resolve().as_uri()
+        conn = sqlite3.connect(f"{uri}?mode=ro", uri=True, timeout=_BUSY_TIMEOUT_S)
+        try:
+            conn.execute("PRAGMA user_version").fetchone()
+            return conn
+        except sqlite3.OperationalError:
+            conn.close()
+            if os.access(self.path.parent, os.W_OK) and not _read_only_mount(self.path.parent):
+                raise
+        wal = self.path.with_name(self.path.name + "-wal")
+        if wal.exists() and wal.stat().st_size > 0:
+            raise LedgerError(
+                str(self.path),
+                "cannot read a ledger with pending writes (a -wal file) in a read-only folder: "
+                "copy the folder somewhere writable",
+            )
+        return sqlite3.connect(f"{uri}?mode=ro&immutable=1", uri=True, timeout=_BUSY_TIMEOUT_S)
 
     def _user_version(self) -> int:
         return int(self._conn.execute("PRAGMA user_version").fetchone()[0])
 
     def _table_columns(self) -> set[str]:
         return {r[1] for r in self._conn.execute("PRAGMA table_info(trials)")}
+
+    def _check_integrity(self) -> None:
+        """``PRAGMA quick_check`` (every page and index; about 1 ms per 1000 trials).
+
+        Raises:
+            LedgerError: the file is damaged.
+        """
+        rows = [str(r[0]) for r in self._conn.execute(f"PRAGMA quick_check({_CHECK_LINES})")]
+        if rows != ["ok"]:
+            lines = [line for row in rows for line in row.splitlines()]
+            problems = [line for line in lines if not line.startswith("***")] or lines
+            raise LedgerError(
+                str(self.path),
+                f"the trial ledger is damaged (quick_check: {problems[0]}"
+                f"{', and more' if len(problems) > 1 else ''}); "
+                f"restore a copy, or move it away to run the study afresh",
+            )
+
+    def _check_columns(self, version: int) -> None:
+        """The trials table has the columns of its schema version (none when new).
+
+        Raises:
+            LedgerError: missing columns, or a version-0 file that holds a table already.
+        """
+        present = self._table_columns()
+        if version == 0:
+            if present:
+                raise LedgerError(
+                    str(self.path), "not a microgait ledger (a trials table without a version)"
+                )
+            return
+        expected = set(COLUMNS) if version == SCHEMA_VERSION else set(V1_COLUMNS)
+        missing = [c for c in COLUMNS if c in expected - present]
+        if missing:
+            raise LedgerError(
+                str(self.path),
+                f"the trials table of this version-{version} ledger lacks the columns "
+                f"{', '.join(missing[:5])}{', ...' if len(missing) > 5 else ''}",
+            )
+
+    def _query(self, sql: str) -> list[sqlite3.Row]:
+        """All rows of a read query; damage found while reading is a LedgerError."""
+        try:
+            return self._conn.execute(sql).fetchall()
+        except sqlite3.DatabaseError as error:
+            raise LedgerError(
+                str(self.path), f"cannot read the trial ledger: {error}"
+            ) from None
 
     def _upgrade(self) -> None:
         """Create the table (a new file) or migrate an older one, in one transaction.
@@ -175,16 +282,21 @@ class Ledger:
             "result_json": json.dumps(result, sort_keys=True, allow_nan=False),
             "created_at": dt.datetime.now(dt.UTC).isoformat(timespec="microseconds"),
         }
-        with self._conn:
-            cursor = self._conn.execute(_INSERT, [row[name] for name in COLUMNS])
+        try:
+            with self._conn:
+                cursor = self._conn.execute(_INSERT, [row[name] for name in COLUMNS])
+        except sqlite3.DatabaseError as error:  # a full disk, a file damaged meanwhile
+            raise LedgerError(
+                str(self.path), f"cannot record trial {job_label_text(job)}: {error}"
+            ) from None
         return cursor.rowcount == 1
 
     def finished_keys(self) -> set[str]:
         """The keys of every trial in the ledger."""
-        return {r[0] for r in self._conn.execute("SELECT key FROM trials")}
+        return {r[0] for r in self._query("SELECT key FROM trials")}
 
     def __len__(self) -> int:
-        return int(self._conn.execute("SELECT COUNT(*) FROM trials").fetchone()[0])
+        return int(self._query("SELECT COUNT(*) FROM trials")[0][0])
 
     def rows(self) -> list[dict[str, Any]]:
         """The flat trial table (every column but ``result_json``), in insertion order.
@@ -197,10 +309,11 @@ class Ledger:
             stored.append("result_json")
         query = f"SELECT {', '.join(stored)} FROM trials ORDER BY rowid"
         out = []
-        for r in self._conn.execute(query):
+        for r in self._query(query):
             row = dict(r)
+            self._check_row(row)
             if self._derived_on_read:
-                row.update(derived_columns(json.loads(row.pop("result_json"))))
+                row.update(derived_columns(self._result(row["key"], row.pop("result_json"))))
             row = {name: row[name] for name in FLAT_COLUMNS}
             row["success"] = bool(row["success"])
             out.append(row)
@@ -210,8 +323,42 @@ class Ledger:
         """The full result dict of every trial, in insertion order (each with its ``key``)."""
         query = "SELECT key, result_json FROM trials ORDER BY rowid"
         return [
-            {**json.loads(r["result_json"]), "key": r["key"]} for r in self._conn.execute(query)
+            {**self._result(r["key"], r["result_json"]), "key": r["key"]}
+            for r in self._query(query)
         ]
+
+    def _check_row(self, row: Mapping[str, Any]) -> None:
+        """The label columns of a row have their types (the report relies on them).
+
+        Raises:
+            LedgerError: naming the row's key and the column.
+        """
+        for column, kinds in _ROW_TYPES.items():
+            value = row.get(column)
+            if not isinstance(value, kinds) or (column == "success" and value not in (0, 1)):
+                raise LedgerError(
+                    str(self.path),
+                    f"trial {str(row.get('key'))[:16]}: column {column} holds {value!r:.40}, "
+                    f"not {' or '.join(k.__name__ for k in kinds)}",
+                )
+
+    def _result(self, key: Any, text: Any) -> dict[str, Any]:
+        """A row's ``result_json`` as a dict.
+
+        Raises:
+            LedgerError: not JSON, or not a JSON object.
+        """
+        try:
+            value = json.loads(text)
+        except (TypeError, ValueError, RecursionError) as error:
+            raise LedgerError(
+                str(self.path), f"trial {str(key)[:16]}: result_json is not JSON ({error})"
+            ) from None
+        if not isinstance(value, dict):
+            raise LedgerError(
+                str(self.path), f"trial {str(key)[:16]}: result_json is not a JSON object"
+            )
+        return value
 
     def close(self) -> None:
         """Close the connection (every recorded trial is already committed)."""

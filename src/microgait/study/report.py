@@ -33,10 +33,10 @@ from microgait.errors import ConfigError
 from microgait.study.config import BASELINE
 from microgait.study.corrections import Correction
 from microgait.study.ledger import Ledger, ledger_path
+from microgait.study.manifest import MANIFEST_FILE, read_manifest
 from microgait.study.paths import file_label, output_path, write_atomic
 from microgait.study.report_comparisons import comparisons_markdown
 from microgait.study.report_definition import definition_markdown
-from microgait.study.runner import MANIFEST_FILE
 from microgait.study.stats import (
     PairedComparison,
     gait_comparisons,
@@ -54,31 +54,62 @@ from microgait.study.tables import (
 Row = dict[str, Any]
 
 
-def write_report(out_dir: str | Path, correction: Correction | str = Correction.NONE) -> list[Path]:
+def write_report(
+    out_dir: str | Path,
+    correction: Correction | str = Correction.NONE,
+    dest: str | Path | None = None,
+) -> list[Path]:
     """Write every report file of the study in ``out_dir``; return their paths.
+
+    The ledger and the manifest are only read (the ledger read-only): a study folder on
+    read-only storage can be reported into another folder, ``dest``.
 
     Args:
         out_dir: the study directory (holds ``trials.sqlite``).
         correction: which p-value decides significance in ``report.md`` and masks the
             heatmaps: ``none`` (the paper's uncorrected paired t-test), ``holm`` or ``bh``.
+        dest: where the report files go (created; default ``out_dir``).
 
     Raises:
-        ConfigError: naming the directory, when it holds no ledger or an empty one.
+        ConfigError: naming the directory, when it holds no ledger or an empty one; naming
+            the ledger or the manifest when they are damaged; naming a report file that
+            cannot be written.
     """
     correction = Correction(correction)
-    out = Path(out_dir)
-    path = ledger_path(out)
+    study_dir = Path(out_dir)
+    target = study_dir if dest is None else Path(dest)
+    try:
+        return _write_report(study_dir, correction, target)
+    except ConfigError as error:
+        read_only = ("Read-only file system", "Permission denied")
+        if dest is None and any(text in error.message for text in read_only):
+            raise ConfigError(
+                error.field, f"{error.message} (write the report elsewhere with --out DIR)"
+            ) from None
+        raise
+
+
+def _write_report(study_dir: Path, correction: Correction, out: Path) -> list[Path]:
+    """:func:`write_report` from the study in ``study_dir`` into the folder ``out``."""
+    path = ledger_path(study_dir)
     if not path.is_file():
-        raise ConfigError(str(out), f"no trial ledger ({path.name}) here: run a study first")
+        raise ConfigError(str(study_dir), f"no trial ledger ({path.name}) here: run a study first")
     with Ledger(path, readonly=True) as ledger:
         all_rows = ledger.rows()
         results = ledger.results()
     if not all_rows:
-        raise ConfigError(str(out), f"the trial ledger {path.name} holds no trials")
-    manifest = _read_manifest(out)
+        raise ConfigError(str(study_dir), f"the trial ledger {path.name} holds no trials")
+    manifest = _read_manifest(study_dir)
     rows, robots, conditions = _select(all_rows, manifest)
     if not rows:
-        raise ConfigError(str(out), f"{path.name} holds no trial of the study in {MANIFEST_FILE}")
+        raise ConfigError(
+            str(study_dir), f"{path.name} holds no trial of the study in {MANIFEST_FILE}"
+        )
+    if out != study_dir:
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as error:
+            raise ConfigError(str(out), f"cannot create: {error.strerror or error}") from None
     keys = {row["key"] for row in rows}
     results = [r for r in results if r["key"] in keys]
 
@@ -96,7 +127,7 @@ def write_report(out_dir: str | Path, correction: Correction | str = Correction.
     heatmaps = _write_heatmaps(out, comparisons, robots, correction)
     files += list(heatmaps.values())
     files += write_trials_table(out, rows)
-    header = _header(out, manifest, rows, len(all_rows) - len(rows))
+    header = _header(study_dir, manifest, rows, len(all_rows) - len(rows))
     body = [
         *definition_markdown(manifest, rows, results, robots, conditions),
         *_versions_markdown(_versions(manifest, results)),
@@ -223,13 +254,7 @@ def _select(
 
 
 def _read_manifest(out: Path) -> dict[str, Any] | None:
-    path = out / MANIFEST_FILE
-    if not path.is_file():
-        return None
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as error:
-        raise ConfigError(str(path), f"unreadable manifest: {error}") from None
+    return read_manifest(out)
 
 
 def _versions(

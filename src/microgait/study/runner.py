@@ -8,7 +8,6 @@ flight; running the same study again in the same directory runs only what is mis
 from __future__ import annotations
 
 import importlib
-import json
 import sys
 import time
 from collections import Counter
@@ -16,14 +15,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Self
 
-from microgait.errors import MicrogaitError, StudyInterrupted
+from microgait.errors import ConfigError, MicrogaitError, StudyInterrupted
 from microgait.study.config import StudyDefinition
 from microgait.study.corrections import Correction
 from microgait.study.executors import Executor, Job, LocalExecutor, TrialFn
 from microgait.study.folder import StudyLock, prepare_out_dir, same_file
 from microgait.study.interrupts import Interrupts
 from microgait.study.jobs import current_versions, expand_jobs, job_label, trial_key
-from microgait.study.ledger import Ledger, ledger_path
+from microgait.study.ledger import Ledger, LedgerError, ledger_path
+from microgait.study.manifest import MANIFEST_FILE, Manifest, StudySection, write_manifest_text
 from microgait.study.paths import write_text_atomic
 from microgait.study.results import normalize_result
 
@@ -31,7 +31,6 @@ from microgait.study.results import normalize_result
 DEFAULT_TRIAL_FN = "microgait.execution.trial:run_trial_job"
 #: Files the runner writes next to the ledger.
 STUDY_FILE = "study.toml"
-MANIFEST_FILE = "manifest.json"
 
 
 @dataclass(frozen=True)
@@ -115,7 +114,15 @@ def run_study(
         if report:
             from microgait.study.report import write_report
 
-            files = tuple(write_report(out, correction))
+            try:
+                files = tuple(write_report(out, correction))
+            except ConfigError as error:  # every trial is in the ledger: say so
+                saved = sum(1 for row in rows)
+                raise ConfigError(
+                    error.field,
+                    f"{error.message}; {saved} of {len(keyed)} trials are saved in the ledger: "
+                    f"fix this and run `microgait report {out}`",
+                ) from None
     reasons = Counter(row["failure_reason"] for row in rows if not row["success"])
     return StudySummary(
         out_dir=out,
@@ -157,6 +164,13 @@ def _run_todo(
                     bar.advance(result["success"])
             finally:
                 _close(results)  # the executor's pool ends (and kills its workers) now
+    except LedgerError as error:  # a full disk, a ledger damaged meanwhile: stop, keep all
+        saved = len(study_keys & ledger.finished_keys())
+        raise LedgerError(
+            error.field,
+            f"{error.message}; {saved} of {len(keyed)} trials are saved: fix this (free some "
+            f"space) and run the same command again to resume",
+        ) from None
     except StudyInterrupted as stop:
         saved = len(study_keys & ledger.finished_keys())
         raise StudyInterrupted(
@@ -213,18 +227,18 @@ def _write_definition(
     """``study.toml`` (reload it to rerun) and ``manifest.json`` (versions, trial keys).
 
     ``study.toml`` is not written when it is one of ``keep`` (the user's input config)."""
-    manifest: dict[str, Any] = {
-        "study": study.to_dict(),
-        "versions": versions,
-        "python": sys.version.split()[0],
-        "robots": sorted({job["robot_name"] for _, job in keyed}),
-        "conditions": {c.name: c.params.to_dict() for c in study.conditions},
-        "n_trials": len(keyed),
-        "trials": [[key, *job_label(job)] for key, job in keyed],
-    }
+    manifest = Manifest(
+        study=StudySection(**study.to_dict()),
+        versions=versions,
+        python=sys.version.split()[0],
+        robots=sorted({job["robot_name"] for _, job in keyed}),
+        conditions={c.name: c.params.to_dict() for c in study.conditions},
+        n_trials=len(keyed),
+        trials=[(key, *job_label(job)) for key, job in keyed],
+    )
     if not any(same_file(out / STUDY_FILE, path) for path in keep):
         write_text_atomic(out / STUDY_FILE, study.to_toml())
-    write_text_atomic(out / MANIFEST_FILE, json.dumps(manifest, indent=1) + "\n")
+    write_text_atomic(out / MANIFEST_FILE, write_manifest_text(manifest))
 
 
 class _Progress:

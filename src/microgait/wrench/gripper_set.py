@@ -12,20 +12,24 @@ things, and this set adds both:
 * **Load sharing.** The set of point contacts assumes the contact forces are distributed
   optimally; the compliant stance limbs share a load by their stiffness, and one gripper
   reaches its capacity while the others still have reserve. The probe measured letting go
-  at 0.3-1.0 of the optimal capacity with four grasps. The set is therefore derated by a
-  factor ``derating`` (``kappa W``, a scaling about the zero wrench).
+  well inside the optimal set. The set is therefore derated, separately in force and in
+  torque: ``A W`` with ``A = diag(kappa_f I, kappa_tau I)`` (a linear map, so the set stays
+  convex and holds the zero wrench; ``w`` is inside iff ``A^-1 w`` is in ``W``).
 
 Contacts that touch without adhesion (a gripper released in sigma_1 or not yet engaged)
 push and rub only: they get the friction cone, no grasp ball and no patch moment.
 
 Support function (per contact ``i``, ``v_i = d_f + d_tau x (p_i - r)``)::
 
-    h(d) = kappa * sum_i [ h_K(v_i) + R_i |v_i| + M_i |d_tau| ]
+    h(d) = h_0(kappa_f d_f, kappa_tau d_tau),
+    h_0(d) = sum_i [ h_K(v_i) + R_i |v_i| + M_i |d_tau| ]
 
 with ``R_i = 260 N`` and ``M_i = M`` for engaged grippers, ``0`` for released ones.
 """
 
 from __future__ import annotations
+
+from functools import cached_property
 
 import numpy as np
 
@@ -45,7 +49,9 @@ class GripperWrenchSet(FeasibleWrenchSet):
         engaged: (n,) bool, True where the adhesion holds (grasp ball and patch moment),
             False where the gripper only touches (friction cone).
         patch_moment_nm: moment capacity of an engaged gripper's patch [N m], >= 0.
-        derating: load-sharing factor in (0, 1] that scales the whole set.
+        derating: load-sharing factor in (0, 1] of the forces (and of the torques unless
+            ``torque_derating`` is given).
+        torque_derating: load-sharing factor in (0, 1] of the torques.
         reference: (3,) point about which torques are taken [m].
 
     Raises:
@@ -61,6 +67,7 @@ class GripperWrenchSet(FeasibleWrenchSet):
         patch_moment_nm: float = 0.0,
         derating: float = 1.0,
         reference: FloatArray | None = None,
+        torque_derating: float | None = None,
     ) -> None:
         super().__init__(positions, normals, model, reference=reference)
         n = self.n_contacts
@@ -69,16 +76,21 @@ class GripperWrenchSet(FeasibleWrenchSet):
             raise ConfigError("engaged", f"must have shape ({n},)")
         if not np.isfinite(patch_moment_nm) or patch_moment_nm < 0.0:
             raise ConfigError("patch_moment_nm", f"must be >= 0, got {patch_moment_nm}")
-        if not np.isfinite(derating) or not 0.0 < derating <= 1.0:
-            raise ConfigError("derating", f"must be in (0, 1], got {derating}")
+        torque = derating if torque_derating is None else torque_derating
+        for field, value in (("derating", derating), ("torque_derating", torque)):
+            if not np.isfinite(value) or not 0.0 < value <= 1.0:
+                raise ConfigError(field, f"must be in (0, 1], got {value}")
         self.engaged = mask
         self.patch_moment_nm = float(patch_moment_nm)
         self.derating = float(derating)
+        self.torque_derating = float(torque)
         self._ball = np.where(mask, self.model.grasp_force_n, 0.0)
 
     def support(self, directions: FloatArray) -> FloatArray:
         """Support function ``h(d)`` of the derated set, (k, 6) -> (k,)."""
-        d = _as_directions(directions, 6)
+        d = np.array(_as_directions(directions, 6), dtype=np.float64)
+        d[:, :3] *= self.derating
+        d[:, 3:] *= self.torque_derating
         n, m = self.n_contacts, self.vertices.shape[1]
         v = d @ self._direction_maps
         v *= v
@@ -93,7 +105,16 @@ class GripperWrenchSet(FeasibleWrenchSet):
             total += cone.sum(axis=1)
         if self.patch_moment_nm:
             total += self.patch_moment_nm * int(self.engaged.sum()) * np.linalg.norm(d[:, 3:], axis=1)
-        return self.derating * total
+        return total
+
+    @cached_property
+    def search_directions(self) -> FloatArray:
+        """The point-contact set's table directions mapped to the derated set: a facet
+        normal ``n`` of ``W`` is the facet normal ``A^-1 n`` of ``A W`` (``A`` diagonal)."""
+        d = np.array(super().search_directions, dtype=np.float64)
+        d[:, :3] /= self.derating
+        d[:, 3:] /= self.torque_derating
+        return d / np.linalg.norm(d, axis=1, keepdims=True)
 
     @property
     def is_full_dimensional(self) -> bool:
