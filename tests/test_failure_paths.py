@@ -13,7 +13,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from microgait.execution.collisions import CollisionWatch
 from microgait.execution.trial import TrialOptions, TrialRunner, run_trial
 from microgait.planning.gait import condition_params
 from microgait.robots import load_robot

@@ -29,6 +29,7 @@ from reliability_support import (
     fast_fake_trial,
     invoke,
     ledger_rows,
+    toml_dumps,
 )
 
 from microgait.study.config import study_from_dict
@@ -223,3 +224,210 @@ def test_a_study_folder_is_resumed_without_force(tmp_path: Path, fake_cli_trials
     config.write_text(USER_CONFIG, encoding="utf-8")
     code, stderr = invoke(["study", "--config", str(config), "--out", str(out), "--no-progress"])
     assert code == 0, stderr
+
+
+# -- item 7: damaged ledgers and manifests ---------------------------------------------------
+PAGE = 4096
+
+
+def _flip_bytes(path: Path) -> None:
+    data = bytearray(path.read_bytes())
+    assert len(data) > 4 * PAGE, len(data)
+    for i in range(PAGE + 16, PAGE + 400):  # the first b-tree page after the header page
+        data[i] ^= 0xFF
+    path.write_bytes(bytes(data))
+
+
+def _zero_page(path: Path) -> None:
+    data = bytearray(path.read_bytes())
+    data[PAGE : 2 * PAGE] = bytes(PAGE)
+    path.write_bytes(bytes(data))
+
+
+def _zero_last_pages(path: Path) -> None:
+    data = bytearray(path.read_bytes())
+    data[-2 * PAGE :] = bytes(2 * PAGE)
+    path.write_bytes(bytes(data))
+
+
+def _garbage_header(path: Path) -> None:
+    data = bytearray(path.read_bytes())
+    data[:100] = b"x" * 100
+    path.write_bytes(bytes(data))
+
+
+def _wrong_columns(path: Path) -> None:
+    path.unlink()
+    conn = sqlite3.connect(path)
+    conn.execute("CREATE TABLE trials (key TEXT PRIMARY KEY, robot TEXT)")
+    conn.execute("INSERT INTO trials VALUES ('k', 'ypp')")
+    conn.execute("PRAGMA user_version=2")
+    conn.commit()
+    conn.close()
+
+
+def _bad_result_json(path: Path) -> None:
+    conn = sqlite3.connect(path)
+    with conn:
+        conn.execute("UPDATE trials SET result_json = '{not json' WHERE rowid = 1")
+        conn.execute("UPDATE trials SET result_json = '[1, 2]' WHERE rowid = 2")
+    conn.close()
+
+
+def _bad_cell_types(path: Path) -> None:
+    conn = sqlite3.connect(path)
+    with conn:
+        conn.execute("UPDATE trials SET course_seed = 'seven', success = 'yes' WHERE rowid = 1")
+    conn.close()
+
+
+LEDGER_DAMAGE = {
+    "flipped bytes": _flip_bytes,
+    "zeroed page": _zero_page,
+    "zeroed last pages": _zero_last_pages,
+    "garbage header": _garbage_header,
+    "wrong columns": _wrong_columns,
+    "bad result_json": _bad_result_json,
+    "bad cell types": _bad_cell_types,
+}
+
+
+@pytest.mark.parametrize("command", ["report", "study"])
+@pytest.mark.parametrize("damage", sorted(LEDGER_DAMAGE))
+def test_a_damaged_ledger_is_a_one_line_error_naming_it(
+    tmp_path: Path, fake_cli_trials: None, damage: str, command: str
+) -> None:
+    data = {**SMALL, "study": {**SMALL["study"], "courses": "0:30"}}  # several pages of rows
+    out = make_study(tmp_path / "study", report=False, data=data)
+    ledger = ledger_path(out)
+    LEDGER_DAMAGE[damage](ledger)
+    if command == "report":
+        args = ["report", str(out)]
+    else:
+        config = tmp_path / "study.toml"
+        config.write_text(toml_dumps(data), encoding="utf-8")
+        args = ["study", "--config", str(config), "--out", str(out), "--no-progress"]
+    line = error_line(*invoke(args))
+    assert line.startswith(f"microgait: error: {ledger}: "), line
+    FIGURES["study folder: damaged ledgers"] += 1
+
+
+MANIFEST_DAMAGE = {
+    "trials a number": {"trials": 5},
+    "trials rows too short": {"trials": [[1]]},
+    "a string": "x",
+    "a list": [1, 2],
+    "null": None,
+    "trials of wrong types": {"trials": [[1, 2, 3, "four"]]},
+    "conditions a list": {"conditions": [1]},
+    "study not a table": {"study": "paper"},
+    "versions of numbers": {"versions": {"numpy": 2}},
+}
+
+
+@pytest.mark.parametrize("damage", sorted(MANIFEST_DAMAGE))
+def test_a_manifest_of_the_wrong_shape_is_a_one_line_error_naming_it(
+    tmp_path: Path, damage: str
+) -> None:
+    out = make_study(tmp_path / "study", report=False)
+    path = out / MANIFEST_FILE
+    value = MANIFEST_DAMAGE[damage]
+    if isinstance(value, dict):
+        value = {**json.loads(path.read_text()), **value}
+    path.write_text(json.dumps(value))
+    line = error_line(*invoke(["report", str(out)]))
+    assert line.startswith(f"microgait: error: {path}: "), line
+    FIGURES["study folder: damaged manifests"] += 1
+
+
+def test_an_intact_study_still_reports(tmp_path: Path) -> None:
+    out = make_study(tmp_path / "study", report=False)
+    code, stderr = invoke(["report", str(out)])
+    assert code == 0, stderr
+
+
+# -- item 8: read-only and full storage ------------------------------------------------------
+def _make_read_only(folder: Path) -> object:
+    """Make ``folder`` read-only (a read-only bind mount for root, who ignores permission
+    bits; chmod otherwise); returns an undo function. Skips where neither is possible."""
+    if os.geteuid() != 0:
+        modes = {p: p.stat().st_mode for p in [folder, *folder.iterdir()]}
+        for p in modes:
+            p.chmod(0o555 if p.is_dir() else 0o444)
+        return lambda: [p.chmod(m) for p, m in modes.items()]
+    mounted = subprocess.run(["mount", "--bind", str(folder), str(folder)], capture_output=True)
+    if mounted.returncode != 0:
+        pytest.skip(f"cannot make a read-only folder as root: {mounted.stderr!r}")
+    remount = ["mount", "-o", "remount,bind,ro", str(folder)]
+    if subprocess.run(remount, capture_output=True).returncode != 0:
+        subprocess.run(["umount", str(folder)], check=True)
+        pytest.skip("cannot remount read-only")
+    return lambda: subprocess.run(["umount", str(folder)], check=True)
+
+
+def test_report_reads_a_read_only_study_folder(tmp_path: Path) -> None:
+    out = make_study(tmp_path / "study", report=False)
+    elsewhere = tmp_path / "report-copy"
+    undo = _make_read_only(out)
+    try:
+        # the ledger opens; the report cannot go into the folder: one line, pointing at --out
+        line = error_line(*invoke(["report", str(out)]))
+        assert f"{out}" in line and "--out" in line, line
+        code, stderr = invoke(["report", str(out), "--out", str(elsewhere)])
+        assert code == 0, stderr
+    finally:
+        undo()
+    assert (elsewhere / "report.md").is_file() and (elsewhere / "heatmap_ypp.png").is_file()
+    assert not (out / "report.md").exists()
+    FIGURES["study folder: read-only folders"] += 1
+
+
+def test_an_unwritable_report_file_is_one_line_and_keeps_the_trials(
+    tmp_path: Path, fake_cli_trials: None
+) -> None:
+    out = tmp_path / "study"
+    out.mkdir()
+    (out / "report.md").mkdir()  # a directory where a report file goes: cannot be written
+    (out / "trials.sqlite").touch()  # ... in what is a study folder (an empty ledger)
+    config = tmp_path / "study.toml"
+    config.write_text(toml_dumps(SMALL), encoding="utf-8")
+    line = error_line(
+        *invoke(["study", "--config", str(config), "--out", str(out), "--no-progress"])
+    )
+    assert line.startswith(f"microgait: error: {out / 'report.md'}: "), line
+    assert "16 of 16 trials are saved" in line, line
+    assert ledger_rows(out) == 16
+    line = error_line(*invoke(["report", str(out)]))
+    assert line.startswith(f"microgait: error: {out / 'report.md'}: "), line
+
+
+def test_a_full_disk_is_one_line_and_loses_no_finished_trial(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, fake_cli_trials: None
+) -> None:
+    """SQLite's own 'database or disk is full' (SQLITE_FULL), made by a page limit."""
+    from microgait.study import ledger as ledger_module
+
+    opened = ledger_module.Ledger.__init__
+
+    def small_disk(self, path, *, readonly=False):
+        opened(self, path, readonly=readonly)
+        pages = self._conn.execute("PRAGMA page_count").fetchone()[0]
+        self._conn.execute(f"PRAGMA max_page_count={pages + 6}")
+
+    monkeypatch.setattr(ledger_module.Ledger, "__init__", small_disk)
+    data = {**SMALL, "study": {**SMALL["study"], "courses": "0:40"}}
+    config = tmp_path / "study.toml"
+    config.write_text(toml_dumps(data), encoding="utf-8")
+    out = tmp_path / "study"
+    line = error_line(
+        *invoke(["study", "--config", str(config), "--out", str(out), "--no-progress"])
+    )
+    saved = ledger_rows(out)
+    assert 0 < saved < 160
+    assert line.startswith(f"microgait: error: {ledger_path(out)}: "), line
+    assert "database or disk is full" in line and f"{saved} of 160 trials are saved" in line, line
+    monkeypatch.setattr(ledger_module.Ledger, "__init__", opened)  # space again: resume
+    code, stderr = invoke(["study", "--config", str(config), "--out", str(out), "--no-progress"])
+    assert code == 0, stderr
+    assert ledger_rows(out) == 160
+    FIGURES["study folder: full disks"] += 1

@@ -4,13 +4,14 @@
   force in a sphere around the gripper) and the proximity sensor (a rangefinder along the
   gripper axis) are read every step; a stance gripper with no touch and a range beyond
   :data:`DETACH_RANGE_M` for :data:`DETACH_STEPS` consecutive steps is lost.
-* Dynamics: the estimated motion-induced whole-body wrench (rate of change of the
-  robot's momentum, 0.1 s moving average, about the base origin in the base frame) is
-  compared with the feasible contact wrench set of the current stance contacts; a
-  residual (distance outside the set) above the stability threshold means the contacts
-  cannot supply the motion. The threshold absorbs what the point-contact model leaves
-  out: the small moments the gripper's contact patch and wrist carry, without which a
-  two-contact set has no moment capacity about the line through its contacts.
+* Dynamics (Eq. 1): the estimated motion-induced whole-body wrench (rate of change of
+  the robot's momentum over ``monitor_window_s``, world frame, torque about the robot
+  COM) is compared with the feasible contact wrench set of every gripper that touches a
+  rail. The set is the gripper model of :mod:`microgait.wrench.gripper_set` (patch
+  moments, load-sharing deratings) calibrated against simulated detachment
+  (:mod:`microgait.execution.monitor_probe`), or the paper's point-contact set
+  (``monitor_contact_model = "point"``); a residual (distance outside the set) above
+  the threshold (0 N for the calibrated set) means the contacts cannot supply the motion.
 
 Either condition pauses the task: the trial ends with ``grasp_lost`` or
 ``wrench_infeasible``.
