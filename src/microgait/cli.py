@@ -82,9 +82,10 @@ def _seed(ctx: click.Context, param: click.Parameter, value: str | None) -> int 
     text = value.strip()
     if not _SEED_TEXT.fullmatch(text):
         raise click.BadParameter(f"must be a non-negative integer, got {value!r:.60}")
-    if len(text.lstrip("0")) > len(str(MAX_SEED)) or int(text) > MAX_SEED:
+    digits = text.lstrip("0") or "0"  # int() refuses more than 4300 digits, zeros too
+    if len(digits) > len(str(MAX_SEED)) or int(digits) > MAX_SEED:
         raise click.BadParameter(f"must be at most {MAX_SEED}, got {value!r:.60}")
-    return int(text)
+    return int(digits)
 
 
 def _positive_finite(

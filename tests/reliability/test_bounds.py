@@ -139,3 +139,53 @@ def test_long_study_and_condition_names_are_refused(
     tmp_path: Path, data: dict, field: str
 ) -> None:
     assert_names_field(_study_error(tmp_path, data), field)
+
+
+# -- item 9: digit strings beyond Python's int() limit -----------------------------------------
+ZEROS = "0" * 5000
+
+
+def test_a_seed_with_thousands_of_leading_zeros_is_its_value() -> None:
+    import json
+
+    from click.testing import CliRunner
+
+    from microgait.cli import main
+
+    result = CliRunner().invoke(main, ["course", "--seed", ZEROS + "7", "--json"])
+    assert result.exit_code == 0, (result.exception, result.stderr)
+    assert json.loads(result.stdout)["seed"] == 7
+
+
+@pytest.mark.parametrize(
+    ("args", "field"),
+    [
+        (["course", "--seed", ZEROS + "1" + "0" * 30], "--seed"),
+        (["scene", "--robot", "ypp", "--course-seed", "1" + ZEROS, "--out", "w.xml"],
+         "--course-seed"),
+        (["study", "--quick", "--courses", f"{ZEROS}:{'9' * 30}", "--out", "o"], "--courses"),
+        (["study", "--quick", "--courses", f"1{ZEROS}:2{ZEROS}", "--out", "o"], "--courses"),
+    ],
+)
+def test_huge_digit_strings_are_one_line_errors(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, args: list[str], field: str
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    assert_names_field(error_line(*invoke(args)), field)
+    assert not (tmp_path / "o").exists()
+    FIGURES["round two: refused inputs"] += 1
+
+
+@pytest.mark.parametrize("text", [f"{ZEROS}:{ZEROS}3", f"{ZEROS}2:{ZEROS}5"])
+def test_course_ranges_with_thousands_of_leading_zeros_are_their_values(text: str) -> None:
+    from microgait.study.config import parse_course_range
+
+    assert parse_course_range(text) in ((0, 1, 2), (2, 3, 4))
+
+
+def test_study_file_course_range_with_leading_zeros(tmp_path: Path) -> None:
+    from microgait.study.config import load_study
+
+    config = tmp_path / "study.toml"
+    config.write_text(f'[study]\ncourses = "{ZEROS}4:{ZEROS}6"\n', encoding="utf-8")
+    assert load_study(config).courses == (4, 5)

@@ -310,7 +310,8 @@ def _parse_courses(value: Any, field_name: str) -> tuple[int, ...]:
             raise ConfigError(
                 field_name, f"expected a range 'A:B' or a list of seeds, got {value!r}"
             )
-        start, stop = int(match.group(1)), int(match.group(2))
+        # leading zeros stripped first: int() refuses more than 4300 digits, zeros too
+        start, stop = (int(g.lstrip("0") or "0") for g in match.groups())
         if not start < stop:
             raise ConfigError(field_name, f"empty range {value!r} (need A < B)")
         if stop - 1 > MAX_SEED:
