@@ -189,3 +189,102 @@ def test_study_file_course_range_with_leading_zeros(tmp_path: Path) -> None:
     config = tmp_path / "study.toml"
     config.write_text(f'[study]\ncourses = "{ZEROS}4:{ZEROS}6"\n', encoding="utf-8")
     assert load_study(config).courses == (4, 5)
+
+
+# -- item 10: small inputs that asked for unbounded work ------------------------------------------
+def _contacts(n: int) -> list[dict[str, list[float]]]:
+    import numpy as np
+
+    rng = np.random.default_rng(n)
+    return [
+        {"position": rng.uniform(-0.5, 0.5, 3).tolist(), "normal": rng.normal(size=3).tolist()}
+        for _ in range(n)
+    ]
+
+
+def _timed(args: list[str]) -> tuple[tuple[int, str], float]:
+    import time
+
+    started = time.perf_counter()
+    outcome = invoke(args)
+    return outcome, time.perf_counter() - started
+
+
+@pytest.mark.parametrize(
+    ("stance", "field"),
+    [
+        ({"contacts": _contacts(200), "wrench": [1, 2, 3, 4, 5, 6]}, "contacts"),  # 54 s, 3.7 GB
+        ({"contacts": _contacts(2000)}, "contacts"),  # a 202 GiB allocation
+        ({"contacts": _contacts(3), "directions": [[0, 0, 1]] * 10_000}, "directions"),
+        ({"contacts": _contacts(3), "swing_directions": [[1, 0, 0]] * 10_000},
+         "swing_directions"),
+    ],
+)
+def test_stances_that_ask_for_unbounded_work_are_refused_at_once(
+    tmp_path: Path, stance: dict, field: str
+) -> None:
+    import json
+
+    path = tmp_path / "stance.json"
+    path.write_text(json.dumps(stance), encoding="utf-8")
+    (code, stderr), elapsed = _timed(["wrench", "--input", str(path)])
+    assert_names_field(error_line(code, stderr), field)
+    assert elapsed < 5.0, elapsed
+    FIGURES["round two: refused inputs"] += 1
+
+
+def test_the_largest_accepted_stance_is_analysed(tmp_path: Path) -> None:
+    import json
+
+    from microgait.wrench.stance_file import MAX_CONTACTS
+
+    path = tmp_path / "stance.json"
+    path.write_text(json.dumps({"contacts": _contacts(MAX_CONTACTS)}), encoding="utf-8")
+    (code, stderr), elapsed = _timed(["wrench", "--input", str(path), "--json"])
+    assert code == 0, stderr
+    assert elapsed < 10.0, elapsed
+
+
+DEEP_KEYS = ".".join(["a"] * 50_000) + " = 1\n"  # 100 KB: 53 s and 9.9 GB in tomllib
+
+
+@pytest.mark.parametrize("kind", ["study", "robot"])
+@pytest.mark.parametrize(
+    "text",
+    [
+        DEEP_KEYS,
+        "[" + ".".join(["b"] * 50_000) + "]\nx = 1\n",
+        '[study]\nname = "x"\n' + "# padding\n" * 400_000,  # 4 MB
+    ],
+    ids=["dotted keys", "dotted table header", "4 MB file"],
+)
+def test_toml_files_that_ask_for_unbounded_work_are_refused_at_once(
+    tmp_path: Path, kind: str, text: str
+) -> None:
+    path = tmp_path / f"{kind}.toml"
+    path.write_text(text, encoding="utf-8")
+    if kind == "study":
+        args = ["study", "--config", str(path), "--out", str(tmp_path / "o")]
+    else:
+        args = ["scene", "--robot", str(path), "--course-seed", "0", "--out", str(tmp_path / "w")]
+    (code, stderr), elapsed = _timed(args)
+    line = error_line(code, stderr)
+    assert_names_field(line, kind)
+    assert str(path) in line, line
+    assert elapsed < 5.0, elapsed
+    FIGURES["round two: refused inputs"] += 1
+
+
+def test_a_stance_file_beyond_the_size_cap_is_refused(tmp_path: Path) -> None:
+    path = tmp_path / "stance.json"
+    path.write_text('{"contacts": []' + " " * 5_000_000 + "}", encoding="utf-8")
+    (code, stderr), elapsed = _timed(["wrench", "--input", str(path)])
+    line = error_line(code, stderr)
+    assert_names_field(line, str(path))
+    assert "MiB" in line and elapsed < 5.0, (line, elapsed)
+
+
+def test_an_endless_config_file_is_refused(tmp_path: Path) -> None:
+    (code, stderr), elapsed = _timed(["study", "--config", "/dev/zero", "--out", str(tmp_path)])
+    assert_names_field(error_line(code, stderr), "study")
+    assert elapsed < 5.0

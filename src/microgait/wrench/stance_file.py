@@ -14,8 +14,9 @@ Input schema (JSON object; only ``contacts`` is required)::
 
 Every field is validated; a bad one raises :class:`~microgait.errors.ConfigError` naming it
 (``contacts.2.normal: must be a non-zero 3-vector``). Unknown keys are errors. Every number
-is finite and within ``MAX_MAGNITUDE`` (1e6 in its unit), ``facets`` within [3, 64]: larger
-values make the analysis overflow or run for minutes.
+is finite and within ``MAX_MAGNITUDE`` (1e6 in its unit), ``facets`` within [3, 64], at most
+``MAX_CONTACTS`` contacts and ``MAX_DIRECTIONS`` directions per list, in a file of at most
+``MAX_STANCE_FILE_BYTES``: larger values make the analysis overflow or run for minutes.
 """
 
 from __future__ import annotations
@@ -66,6 +67,14 @@ MAX_MAGNITUDE = 1.0e6
 beyond it the support functions and the score overflow to inf/NaN."""
 MIN_DIRECTION_NORM = 1.0e-9
 """Shortest direction or normal vector that can be scaled to unit length."""
+MAX_CONTACTS = 64
+"""Most contacts of a stance: 64 take about 2 s and 0.4 GB with a wrench to test (the
+exact margin grows faster than linearly: 128 contacts take 13 s and 1.4 GB, 2000 asked
+for 202 GiB). A quadruped with 12 peripheral spheres per gripper has 52."""
+MAX_DIRECTIONS = 4096
+"""Most directions of any direction list (the default Fibonacci set has a few hundred)."""
+MAX_STANCE_FILE_BYTES = 1024 * 1024
+"""Largest stance file read [bytes] (the largest accepted stance is a few KB)."""
 
 
 def _finite(value: Any) -> float | None:
@@ -113,6 +122,8 @@ def _vector(value: Any, field: str, size: int, *, nonzero: bool = False) -> list
 def _vector_list(value: Any, field: str) -> np.ndarray:
     if not isinstance(value, list) or not value:
         raise ConfigError(field, "must be a non-empty list of 3-vectors")
+    if len(value) > MAX_DIRECTIONS:
+        raise ConfigError(field, f"{len(value)} directions (at most {MAX_DIRECTIONS})")
     rows = [_vector(row, f"{field}.{i}", 3, nonzero=True) for i, row in enumerate(value)]
     array = np.asarray(rows)
     return array / np.linalg.norm(array, axis=1, keepdims=True)
@@ -121,6 +132,8 @@ def _vector_list(value: Any, field: str) -> np.ndarray:
 def _contacts(value: Any) -> tuple[np.ndarray, np.ndarray]:
     if not isinstance(value, list) or not value:
         raise ConfigError("contacts", "must be a non-empty list of contacts")
+    if len(value) > MAX_CONTACTS:
+        raise ConfigError("contacts", f"{len(value)} contacts (at most {MAX_CONTACTS})")
     positions, normals = [], []
     for i, contact in enumerate(value):
         field = f"contacts.{i}"
@@ -265,9 +278,17 @@ def load_stance_file(path: str | Path) -> dict[str, Any]:
         ConfigError: missing/unreadable file or invalid JSON (field = the path).
     """
     try:
-        text = Path(path).read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(str(path), f"cannot read stance file ({exc.strerror or exc})") from exc
+        with open(path, "rb") as handle:
+            raw = handle.read(MAX_STANCE_FILE_BYTES + 1)  # bounded: /dev/zero ends too
+    except (OSError, ValueError) as exc:  # ValueError: a NUL in the path
+        reason = getattr(exc, "strerror", None) or exc
+        raise ConfigError(str(path), f"cannot read stance file ({reason})") from None
+    if len(raw) > MAX_STANCE_FILE_BYTES:
+        raise ConfigError(
+            str(path), f"larger than {MAX_STANCE_FILE_BYTES // 2**20} MiB (not a stance file?)"
+        )
+    try:
+        text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise ConfigError(str(path), f"not UTF-8 text ({exc.reason} at byte {exc.start})") from None
     try:
