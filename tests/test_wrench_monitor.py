@@ -26,7 +26,7 @@ def _stance():
 
 
 def _monitor(model: str = "gripper") -> WrenchMonitor:
-    settings = MonitorSettings(model, 25.0, (0.35, 0.4, 0.3), 10.0)
+    settings = MonitorSettings(model, (25.0, 25.0, 25.0), (0.35, 0.4, 0.3), (0.35, 0.4, 0.3), 10.0)
     return WrenchMonitor(load_robot("ypp"), settings)
 
 

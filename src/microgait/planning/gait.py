@@ -203,6 +203,17 @@ _BOOL_FIELDS = ("limb_collisions",)
 _TUPLE_FIELDS = ("monitor_patch_moment_nm", "monitor_force_derating", "monitor_torque_derating")
 
 
+def _set_number(key: str, raw: str, what: str) -> float:
+    """One finite number of a ``--set`` value, or a ConfigError naming the key."""
+    try:
+        number = float(raw)
+    except ValueError:
+        raise ConfigError(f"--set {key}", f"must be {what}, got {raw!r}") from None
+    if not math.isfinite(number):
+        raise ConfigError(f"--set {key}", f"must be finite, got {raw!r}")
+    return number
+
+
 def parse_set_option(items: tuple[str, ...] | list[str]) -> dict[str, Any]:
     """Parse ``key=value`` strings (``--set``) into typed overrides of GaitParams fields."""
     fields = GaitParams.model_fields
@@ -217,26 +228,13 @@ def parse_set_option(items: tuple[str, ...] | list[str]) -> dict[str, Any]:
         raw = raw.strip()
         value: Any = raw
         if key in _TUPLE_FIELDS:
-            value = []
-            for part in raw.split(","):
-                try:
-                    number = float(part)
-                except ValueError:
-                    raise ConfigError(f"--set {key}", f"must be 3 numbers a,b,c, got {raw!r}") from None
-                if not math.isfinite(number):
-                    raise ConfigError(f"--set {key}", f"must be finite, got {raw!r}")
-                value.append(number)
+            value = [_set_number(key, part, "3 numbers a,b,c") for part in raw.split(",")]
         elif key in _BOOL_FIELDS:
             if raw.lower() not in ("true", "false"):
                 raise ConfigError(f"--set {key}", f"must be true or false, got {raw!r}")
             value = raw.lower() == "true"
         elif key not in _TEXT_FIELDS:
-            try:
-                number = float(raw)
-            except ValueError:
-                raise ConfigError(f"--set {key}", f"must be a number, got {raw!r}") from None
-            if not math.isfinite(number):
-                raise ConfigError(f"--set {key}", f"must be finite, got {raw!r}")
+            number = _set_number(key, raw, "a number")
             annotation = str(fields[key].annotation)
             if "int" in annotation and number.is_integer():
                 value = int(number)

@@ -134,23 +134,31 @@ class FeasibleWrenchSet:
             (k,) support values [N x |d_f| + N m x |d_tau|].
         """
         d = _as_directions(directions, 6)
+        ball, cone = self._contact_terms(d)
+        if cone is not None:
+            ball *= self.model.grasp_force_n
+            ball += cone
+            return ball.sum(axis=1)
+        return self.model.grasp_force_n * ball.sum(axis=1)
+
+    def _contact_terms(self, d: FloatArray) -> tuple[FloatArray, FloatArray | None]:
+        """Per contact, for (k, 6) directions: ``|v_i|`` (k, n) and the cone's support
+        ``max(0, max_j d . (f_ij, p_i x f_ij))`` (k, n), None without a cone."""
         n, m = self.n_contacts, self.vertices.shape[1]
         # per contact v_i = d_f + d_tau x p_i = [I, -[p_i]x] d: one product for all
         # contacts; columns component-major, so |v_i| needs no reduction over a short axis
         v = d @ self._direction_maps
         v *= v
         ball = np.sqrt(v[:, :n] + v[:, n : 2 * n] + v[:, 2 * n :])
-        if m and np.any(self.vertices):
-            # the cone: max_j d . (f_ij, p_i x f_ij), columns vertex-major
-            values = d @ self._vertex_wrenches
-            cone = values[:, :n].copy()
-            for j in range(1, m):
-                np.maximum(cone, values[:, j * n : (j + 1) * n], out=cone)
-            np.maximum(cone, 0.0, out=cone)
-            ball *= self.model.grasp_force_n
-            ball += cone
-            return ball.sum(axis=1)
-        return self.model.grasp_force_n * ball.sum(axis=1)
+        if not (m and np.any(self.vertices)):
+            return ball, None
+        # the cone: max_j d . (f_ij, p_i x f_ij), columns vertex-major
+        values = d @ self._vertex_wrenches
+        cone = values[:, :n].copy()
+        for j in range(1, m):
+            np.maximum(cone, values[:, j * n : (j + 1) * n], out=cone)
+        np.maximum(cone, 0.0, out=cone)
+        return ball, cone
 
     @cached_property
     def _direction_maps(self) -> FloatArray:

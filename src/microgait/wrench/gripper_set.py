@@ -91,17 +91,9 @@ class GripperWrenchSet(FeasibleWrenchSet):
         d = np.array(_as_directions(directions, 6), dtype=np.float64)
         d[:, :3] *= self.derating
         d[:, 3:] *= self.torque_derating
-        n, m = self.n_contacts, self.vertices.shape[1]
-        v = d @ self._direction_maps
-        v *= v
-        norms = np.sqrt(v[:, :n] + v[:, n : 2 * n] + v[:, 2 * n :])  # (k, n) |v_i|
+        norms, cone = self._contact_terms(d)
         total = norms @ self._ball
-        if m and np.any(self.vertices):
-            values = d @ self._vertex_wrenches
-            cone = values[:, :n].copy()
-            for j in range(1, m):
-                np.maximum(cone, values[:, j * n : (j + 1) * n], out=cone)
-            np.maximum(cone, 0.0, out=cone)
+        if cone is not None:
             total += cone.sum(axis=1)
         if self.patch_moment_nm:
             total += self.patch_moment_nm * int(self.engaged.sum()) * np.linalg.norm(d[:, 3:], axis=1)
