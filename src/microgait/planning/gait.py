@@ -11,7 +11,15 @@ from __future__ import annotations
 import math
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError, field_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    Strict,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+)
 
 from microgait.errors import ConfigError
 
@@ -23,6 +31,18 @@ MIN_SPEED_M_S = 0.01
 MAX_PLANNING_RATE_HZ = 1000.0
 #: Longest release or grasp stage [s] (a stage longer than this cannot fit a trial budget).
 MAX_STAGE_TIME_S = 10.0
+#: Upper bounds of the gait's lengths, speeds, gains and weights: the largest values a
+#: trial still fails plainly at (a planning or grasp failure) instead of overflowing the
+#: planner's arithmetic into an ``error`` (1e308 did). Stride, stance and base height [m]
+#: are bounded by the 10 m course; swing offsets [m] by a limb's size; the approach preload
+#: [m] by a rail's thickness; speeds [m/s]; gains [1/s^2], [1/s]; score weights [-].
+MAX_GAIT_LENGTH_M = 10.0
+MAX_SWING_OFFSET_M = 1.0
+MAX_PRELOAD_M = 0.05
+MAX_SPEED_M_S = 10.0
+MAX_KP_PER_S2 = 1.0e9
+MAX_KD_PER_S = 1.0e6
+MAX_SCORE_WEIGHT = 1.0e6
 
 #: The wrench monitor's calibration against simulated detachment (probe sets 1 and 2,
 #: 200 probes per robot each, 0.5 s load pulses; docs/wrench.md), for stances of 2 (or
@@ -45,6 +65,10 @@ MomentNm = Annotated[float, Strict(), Field(ge=0.0, le=1000.0, allow_inf_nan=Fal
 PerGraspCount = tuple[MomentNm, MomentNm, MomentNm]
 PerGraspDerating = tuple[Derating, Derating, Derating]
 StageTime = Annotated[float, Strict(), Field(gt=0.0, le=MAX_STAGE_TIME_S, allow_inf_nan=False)]
+GaitLength = Annotated[float, Strict(), Field(gt=0.0, le=MAX_GAIT_LENGTH_M, allow_inf_nan=False)]
+SwingOffset = Annotated[float, Strict(), Field(ge=0.0, le=MAX_SWING_OFFSET_M, allow_inf_nan=False)]
+Speed = Annotated[float, Strict(), Field(gt=0.0, le=MAX_SPEED_M_S, allow_inf_nan=False)]
+ScoreWeight = Annotated[float, Strict(), Field(ge=0.0, le=MAX_SCORE_WEIGHT, allow_inf_nan=False)]
 
 SwingOrderPolicy = Literal["opt", "amble", "trot"]
 
@@ -60,11 +84,11 @@ class GaitParams(BaseModel):
     """Phase overlap of swings (1-2) and (3-4) as a fraction of the shorter swing, or opt."""
     max_overlap: Fraction = 0.5
     """Largest overlap the opt policy may choose [-]."""
-    stride_length_m: PositiveFloat = 0.6
+    stride_length_m: GaitLength = 0.6
     """Prescribed stride length [m]."""
-    max_base_speed_m_s: PositiveFloat = 0.15
+    max_base_speed_m_s: Speed = 0.15
     """Maximum base travel speed [m/s] (the trapezoid's cruise speed cap)."""
-    base_height_m: PositiveFloat = 0.8
+    base_height_m: GaitLength = 0.8
     """Nominal base height: clearance of the base frame from the contact plane [m]."""
     grasp_yaw: Literal["anchor", "free"] = "anchor"
     """Grasp orientation: "anchor" aligns the gripper with the anchor's 6D frame (a half
@@ -74,23 +98,29 @@ class GaitParams(BaseModel):
     """Limbs, base and rails collide physically in MuJoCo; a contact between bodies that
     should not touch ends the trial (``self_collision``, ``rail_collision``). False: only
     grippers touch rails and self-collision is a planner check only (the older model)."""
-    stance_length_m: PositiveFloat = 0.9
+    stance_length_m: GaitLength = 0.9
     """Distance between hind and front anchors of the start stance [m]."""
     base_blend_fraction: Annotated[float, Strict(), Field(gt=0.0, le=0.5)] = 0.3
     """Duration of each polynomial blend of the base trapezoid, as a fraction of the stride."""
-    swing_speed_limit_m_s: PositiveFloat = 1.0
+    swing_speed_limit_m_s: Speed = 1.0
     """Peak end-effector speed allowed during a swing [m/s]."""
-    swing_clearance_m: PositiveFloat = 0.05
+    swing_clearance_m: Annotated[
+        float, Strict(), Field(gt=0.0, le=MAX_SWING_OFFSET_M, allow_inf_nan=False)
+    ] = 0.05
     """Normal retreat / approach distance and transit offset along the contact z-axis [m]."""
-    transit_lift_m: NonNegFloat = 0.05
+    transit_lift_m: SwingOffset = 0.05
     """Extra mid-transit lift along the interpolated contact z-axis [m] (0 at both ends)."""
     release_time_s: StageTime = 0.2
     """Duration of the release stage sigma_1 [s]."""
     grasp_time_s: StageTime = 0.2
     """Duration of the grasp stage sigma_5 [s]."""
-    approach_preload_m: NonNegFloat = 0.003
+    approach_preload_m: Annotated[
+        float, Strict(), Field(ge=0.0, le=MAX_PRELOAD_M, allow_inf_nan=False)
+    ] = 0.003
     """Depth into the rail at which the normal approach ends [m] (engages the adhesion)."""
-    singularity_threshold: PositiveFloat = 0.02
+    singularity_threshold: Annotated[
+        float, Strict(), Field(gt=0.0, le=1.0, allow_inf_nan=False)
+    ] = 0.02
     """Inverse condition number below which a key-stage configuration is near-singular."""
     self_collision_margin_m: Annotated[
         float, Strict(), Field(ge=-0.2, le=0.5, allow_inf_nan=False)
@@ -111,9 +141,13 @@ class GaitParams(BaseModel):
         float, Strict(), Field(gt=0.0, le=MAX_PLANNING_RATE_HZ, allow_inf_nan=False)
     ] = 50.0
     """Rate of whole-body IK samples, interpolated to the 1 kHz controller [Hz]."""
-    kp_per_s2: PositiveFloat = 1.0e4
+    kp_per_s2: Annotated[float, Strict(), Field(gt=0.0, le=MAX_KP_PER_S2, allow_inf_nan=False)] = (
+        1.0e4
+    )
     """Computed-torque proportional gain (inertia-scaled) [1/s^2]."""
-    kd_per_s: PositiveFloat = 600.0
+    kd_per_s: Annotated[float, Strict(), Field(gt=0.0, le=MAX_KD_PER_S, allow_inf_nan=False)] = (
+        600.0
+    )
     """Computed-torque derivative gain (inertia-scaled) [1/s]."""
     monitor_contact_model: Literal["gripper", "point"] = "gripper"
     """The wrench monitor's feasible set: "gripper" (point contacts plus each engaged
@@ -138,11 +172,14 @@ class GaitParams(BaseModel):
     """Stability threshold of the monitor: the trial stops when the motion-induced wrench
     lies farther than this outside the monitor's feasible set (residual, normalized wrench
     space) [N]; negative: it must lie at least that deep inside."""
-    score_w_a: NonNegFloat = 1.0 / 3.0
-    score_w_s: NonNegFloat = 1.0 / 3.0
-    score_w_b: NonNegFloat = 1.0 / 3.0
-    score_dx_m: NonNegFloat = 0.01
-    score_dtheta_rad: NonNegFloat = 0.01
+    score_w_a: ScoreWeight = 1.0 / 3.0
+    score_w_s: ScoreWeight = 1.0 / 3.0
+    score_w_b: ScoreWeight = 1.0 / 3.0
+    """Weights of the score's three terms, Eq. (2) [-] (at least one > 0)."""
+    score_dx_m: Annotated[float, Strict(), Field(ge=0.0, le=1.0, allow_inf_nan=False)] = 0.01
+    score_dtheta_rad: Annotated[
+        float, Strict(), Field(ge=0.0, le=math.pi, allow_inf_nan=False)
+    ] = 0.01
 
     @field_validator("overlap", mode="before")
     @classmethod
@@ -152,6 +189,13 @@ class GaitParams(BaseModel):
                 return float(value)
             except ValueError:
                 raise ValueError("must be 'opt' or a fraction in [0, 1]") from None
+        return value
+
+    @field_validator("score_w_b")
+    @classmethod
+    def _some_score_weight(cls, value: float, info: ValidationInfo) -> float:
+        if value == 0.0 and info.data.get("score_w_a") == 0.0 and info.data.get("score_w_s") == 0.0:
+            raise ValueError("score_w_a, score_w_s and score_w_b are all 0: one must be > 0")
         return value
 
     @field_validator("max_base_speed_m_s", "swing_speed_limit_m_s")
