@@ -232,19 +232,29 @@ def trial(
     from microgait.robots import load_robot
 
     robot = load_robot(robot_name)
-    gait = condition_params(condition, parse_set_option(overrides))
-    result = run_cli_trial(
-        robot,
-        course_seed,
-        gait,
-        condition,
-        strides=strides,
-        video=video,
-        view=view,
-        plot=plot,
-        wall_budget_s=wall_budget,
-        live=not as_json,
-    )
+    changes = parse_set_option(overrides)
+    gait = condition_params(condition, changes)
+    try:
+        result = run_cli_trial(
+            robot,
+            course_seed,
+            gait,
+            condition,
+            strides=strides,
+            video=video,
+            view=view,
+            plot=plot,
+            wall_budget_s=wall_budget,
+            live=not as_json,
+        )
+    except KinematicsError as error:  # no start stance: name what the user set
+        culprit = next((k for k in ("base_height_m", "stance_length_m") if k in changes), None)
+        where = f"gait.{culprit}" if culprit else "--robot"
+        raise ConfigError(
+            where,
+            f"{error} (base height {gait.base_height_m:g} m, stance length "
+            f"{gait.stance_length_m:g} m)",
+        ) from None
     if as_json:
         click.echo(json.dumps(result.to_dict()))
     else:

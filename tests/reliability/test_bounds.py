@@ -288,3 +288,86 @@ def test_an_endless_config_file_is_refused(tmp_path: Path) -> None:
     (code, stderr), elapsed = _timed(["study", "--config", "/dev/zero", "--out", str(tmp_path)])
     assert_names_field(error_line(code, stderr), "study")
     assert elapsed < 5.0
+
+
+# -- item 12: values that validated but made every trial an `error` -------------------------------
+@pytest.mark.parametrize(
+    ("changes", "field"),
+    [
+        ({"score_w_a": 0.0, "score_w_s": 0.0, "score_w_b": 0.0}, "score_w_b"),
+        ({"swing_clearance_m": 1e308}, "swing_clearance_m"),
+        ({"transit_lift_m": 1e308}, "transit_lift_m"),
+        ({"approach_preload_m": 1e308}, "approach_preload_m"),
+        ({"stride_length_m": 1e308}, "stride_length_m"),
+        ({"base_height_m": 1e308}, "base_height_m"),
+        ({"kp_per_s2": 1e308}, "kp_per_s2"),
+        ({"kd_per_s": 1e308}, "kd_per_s"),
+        ({"max_base_speed_m_s": 1e308}, "max_base_speed_m_s"),
+        ({"singularity_threshold": 2.0}, "singularity_threshold"),
+        ({"score_w_a": 1e308}, "score_w_a"),
+        ({"score_dtheta_rad": 1e308}, "score_dtheta_rad"),
+        ({"base_height_m": 9.0}, "base_height_m"),  # beyond the robot's reach
+    ],
+)
+def test_gait_values_that_fail_every_trial_are_refused_naming_the_field(
+    tmp_path: Path, changes: dict[str, float], field: str
+) -> None:
+    data = copy.deepcopy(TINY)
+    data["conditions"]["slow"] = {"max_base_speed_m_s": 0.1, **changes}
+    line = _study_error(tmp_path, data)
+    assert_names_field(line, f"conditions.slow.{field}")
+
+
+@pytest.mark.parametrize(
+    ("item", "field"),
+    [
+        ("swing_clearance_m=1e308", "gait.swing_clearance_m"),
+        ("approach_preload_m=1e308", "gait.approach_preload_m"),
+        ("transit_lift_m=1e308", "gait.transit_lift_m"),
+        ("base_height_m=9", "gait.base_height_m"),  # the start stance is out of reach
+    ],
+)
+def test_gait_values_that_fail_the_trial_are_one_line_errors_at_the_cli(
+    item: str, field: str
+) -> None:
+    args = ["trial", "--robot", "ypp", "--course-seed", "0", "--strides", "1", "--json"]
+    assert_names_field(error_line(*invoke([*args, "--set", item])), field)
+    FIGURES["round two: refused inputs"] += 1
+
+
+@pytest.mark.parametrize(
+    "changes",
+    [
+        {"swing_clearance_m": "max", "transit_lift_m": "max"},
+        {"approach_preload_m": "max"},
+        {"score_w_a": "max", "score_w_s": 0.0, "score_w_b": 0.0},
+    ],
+    ids=lambda c: ",".join(c),
+)
+def test_trials_at_the_upper_bounds_fail_plainly_without_numpy_warnings(changes: dict) -> None:
+    """At the largest accepted values a trial is a planning or grasp failure at worst,
+    never an ``error``, and numpy warns of no overflow on the way."""
+    import warnings
+
+    from microgait.execution.trial import TrialOptions, run_trial
+    from microgait.planning.gait import condition_params
+    from microgait.robots import load_robot
+
+    values = {key: _upper_bound(key) if value == "max" else value for key, value in changes.items()}
+    gait = condition_params("baseline", values)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        result = run_trial(load_robot("ypp"), 0, gait, "baseline", TrialOptions(max_strides=1))
+    assert result.failure_reason != "error", result.failure_detail
+    numpy_warnings = [w for w in caught if issubclass(w.category, RuntimeWarning)]
+    assert not numpy_warnings, [str(w.message) for w in numpy_warnings]
+    FIGURES["round two: trials at the bounds"] += 1
+
+
+def _upper_bound(key: str) -> float:
+    from microgait.planning.gait import GaitParams
+
+    for item in GaitParams.model_fields[key].metadata:
+        if getattr(item, "le", None) is not None:
+            return float(item.le)
+    raise AssertionError(f"{key} has no upper bound")

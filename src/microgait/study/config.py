@@ -242,6 +242,9 @@ def study_from_dict(data: Mapping[str, Any], base_dir: Path | None = None) -> St
     courses = _parse_courses(section.courses, "study.courses")
     robots = _resolve_robots(section.robots, "study.robots", base_dir)
     conditions = _parse_conditions(data.get("conditions"))
+    raw_conditions = data.get("conditions")
+    tables = raw_conditions if isinstance(raw_conditions, Mapping) else CONDITIONS
+    _check_reach(robots, conditions, tables, "study.robots")
     return StudyDefinition(
         name=section.name,
         seed=section.seed,
@@ -276,6 +279,9 @@ def apply_overrides(
     if robots is not None:
         names = _split_list(robots, "--robots")
         changes["robots"] = _resolve_robots(names, "--robots", None, indexed=False)
+        _check_reach(
+            changes["robots"], study.conditions, study.condition_changes(), "--robots", False
+        )
     if conditions is not None:
         wanted = _split_list(conditions, "--conditions")
         for name in wanted:
@@ -365,6 +371,46 @@ def _resolve_robots(
         labels[spec.name] = i
         resolved.append(ref)
     return tuple(resolved)
+
+
+def _check_reach(
+    robots: Sequence[str],
+    conditions: Sequence[Condition],
+    tables: Mapping[str, Any],
+    robots_field: str,
+    indexed: bool = True,
+) -> None:
+    """Every robot can reach the rails at every condition's base height (else every trial
+    of the pair would end as an ``error`` when its start stance is built).
+
+    A necessary condition, cheap to check: each hip lies at most its limb's length plus
+    the gripper radius above the contact plane.
+
+    Raises:
+        ConfigError: naming the ``base_height_m`` the user wrote (the condition's, else the
+            baseline's), or the robot when the height is the default.
+    """
+    for i, ref in enumerate(robots):
+        spec = load_robot(ref)
+        for condition in conditions:
+            height = condition.params.base_height_m
+            for limb in spec.limbs:
+                reach = sum(limb.link_lengths_m) + spec.gripper.sphere_radius_m
+                if height + limb.mount_position_m[2] <= reach:
+                    continue
+                own = tables.get(condition.name) or {}
+                if "base_height_m" in own:
+                    where = f"conditions.{condition.name}.base_height_m"
+                elif "base_height_m" in (tables.get(BASELINE) or {}):
+                    where = f"conditions.{BASELINE}.base_height_m"
+                else:
+                    where = f"{robots_field}.{i}" if indexed else robots_field
+                raise ConfigError(
+                    where,
+                    f"base height {height:g} m is beyond the reach of robot {spec.name!r} "
+                    f"(its limb {limb.name} reaches the rails from at most "
+                    f"{reach - limb.mount_position_m[2]:.3f} m)",
+                )
 
 
 def _parse_conditions(raw: Any) -> tuple[Condition, ...]:
