@@ -371,3 +371,20 @@ def _upper_bound(key: str) -> float:
         if getattr(item, "le", None) is not None:
             return float(item.le)
     raise AssertionError(f"{key} has no upper bound")
+
+
+# -- item 13: a string where a number belongs ------------------------------------------------------
+@pytest.mark.parametrize("value", ["0.5", "0", " 0.3 ", "1e-1"])
+def test_a_string_overlap_is_a_wrong_type_in_a_study_file(tmp_path: Path, value: str) -> None:
+    data = copy.deepcopy(TINY)
+    data["conditions"]["half"] = {"overlap": value}
+    line = _study_error(tmp_path, data)
+    assert_names_field(line, "conditions.half.overlap")
+
+
+def test_set_overlap_still_takes_a_number_or_opt() -> None:
+    from microgait.planning.gait import condition_params, parse_set_option
+
+    assert condition_params("baseline", parse_set_option(["overlap=0.5"])).overlap == 0.5
+    assert condition_params("baseline", parse_set_option(["overlap= opt"])).overlap == "opt"
+    assert condition_params("baseline", {"overlap": "opt"}).overlap == "opt"

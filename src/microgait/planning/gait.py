@@ -9,6 +9,7 @@ overlapping pair, stride 0.6 m, maximum base travel speed 0.15 m/s, nominal base
 from __future__ import annotations
 
 import math
+import re
 from typing import Annotated, Any, Literal
 
 from pydantic import (
@@ -184,11 +185,8 @@ class GaitParams(BaseModel):
     @field_validator("overlap", mode="before")
     @classmethod
     def _overlap(cls, value: Any) -> Any:
-        if isinstance(value, str) and value != "opt":
-            try:
-                return float(value)
-            except ValueError:
-                raise ValueError("must be 'opt' or a fraction in [0, 1]") from None
+        if isinstance(value, str) and value != "opt":  # strict: "0.5" is text, not a number
+            raise ValueError(f"must be 'opt' or a fraction in [0, 1] (a number), got {value!r}")
         return value
 
     @field_validator("score_w_b")
@@ -245,6 +243,12 @@ def condition_params(name: str, overrides: dict[str, Any] | None = None) -> Gait
 _TEXT_FIELDS = ("swing_order", "overlap", "grasp_yaw", "monitor_contact_model", "repair_triggers")
 _BOOL_FIELDS = ("limb_collisions",)
 _TUPLE_FIELDS = ("monitor_patch_moment_nm", "monitor_force_derating", "monitor_torque_derating")
+#: A number as ``--set`` takes it: ASCII digits, an optional sign, point and exponent (no
+#: "1_000", no digits of other scripts, which float() would take), or inf/nan (refused as
+#: not finite, by name).
+_NUMBER_TEXT = re.compile(
+    r"[+-]?(?:(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|inf(?:inity)?|nan)", re.IGNORECASE
+)
 
 
 def _set_number(key: str, raw: str, what: str) -> float:
@@ -273,6 +277,8 @@ def parse_set_option(items: tuple[str, ...] | list[str]) -> dict[str, Any]:
         value: Any = raw
         if key in _TUPLE_FIELDS:
             value = [_set_number(key, part, "3 numbers a,b,c") for part in raw.split(",")]
+        elif key == "overlap" and raw != "opt" and _NUMBER_TEXT.fullmatch(raw):
+            value = float(raw)  # --set passes text: a number here is the fraction
         elif key in _BOOL_FIELDS:
             if raw.lower() not in ("true", "false"):
                 raise ConfigError(f"--set {key}", f"must be true or false, got {raw!r}")
