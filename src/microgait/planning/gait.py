@@ -253,6 +253,8 @@ _NUMBER_TEXT = re.compile(
 
 def _set_number(key: str, raw: str, what: str) -> float:
     """One finite number of a ``--set`` value, or a ConfigError naming the key."""
+    if not _NUMBER_TEXT.fullmatch(raw.strip()):  # float() also takes "1_000", other scripts
+        raise ConfigError(f"--set {key}", f"must be {what}, got {raw!r}")
     try:
         number = float(raw)
     except ValueError:
