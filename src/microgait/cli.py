@@ -8,8 +8,10 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import re
 import sys
+import tempfile
 from pathlib import Path
 
 import click
@@ -46,6 +48,9 @@ class _OneLineErrors(click.Group):
         kwargs["standalone_mode"] = False
         try:
             return super().main(*args, **kwargs)
+        except click.exceptions.NoArgsIsHelpError as error:  # bare `microgait`: the help
+            click.echo(error.ctx.get_help())
+            sys.exit(EXIT_USAGE)
         except click.exceptions.Exit as done:
             sys.exit(done.exit_code)
         except click.exceptions.Abort:
@@ -86,6 +91,32 @@ def _seed(ctx: click.Context, param: click.Parameter, value: str | None) -> int 
     if len(digits) > len(str(MAX_SEED)) or int(digits) > MAX_SEED:
         raise click.BadParameter(f"must be at most {MAX_SEED}, got {value!r:.60}")
     return int(digits)
+
+
+def _check_display() -> None:
+    """``--view`` needs a display: on Linux without one GLFW prints a dump and exits 1."""
+    if sys.platform.startswith("linux") and not (
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    ):
+        raise ConfigError(
+            "--view",
+            "needs a display (DISPLAY and WAYLAND_DISPLAY are not set); record the trial "
+            "headless with --video FILE.mp4 instead",
+        )
+
+
+def _check_output_file(flag: str, path: Path) -> None:
+    """A file the command writes after a long run: check before the run that it can be."""
+    folder = path.parent
+    if path.is_dir():
+        raise ConfigError(flag, f"{path} is a directory")
+    if not folder.is_dir():
+        raise ConfigError(flag, f"folder {str(folder)!r} does not exist")
+    try:
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".microgait-check-"):
+            pass
+    except OSError as error:
+        raise ConfigError(flag, f"cannot write in {str(folder)!r}: {error.strerror or error}") from None
 
 
 def _positive_finite(
@@ -234,6 +265,11 @@ def trial(
     robot = load_robot(robot_name)
     changes = parse_set_option(overrides)
     gait = condition_params(condition, changes)
+    if view:
+        _check_display()
+    for flag, path in (("--plot", plot), ("--video", video)):
+        if path is not None:
+            _check_output_file(flag, path)
     try:
         result = run_cli_trial(
             robot,
@@ -283,18 +319,30 @@ def trial(
               help="Client certificate (PEM) for a tls:// scheduler.")
 @click.option("--tls-key", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Client private key (PEM) for a tls:// scheduler.")
+@click.option("--insecure", is_flag=True,
+              help="Allow a plain tcp:// --scheduler on another machine (unencrypted, "
+              "unauthenticated); refused otherwise.")
+@click.option("--paper", is_flag=True,
+              help="The paper's study: 100 courses x 2 robots x 8 conditions (1600 trials, 10 m).")
 @click.option("--force", is_flag=True,
               help="Write into a non-empty folder that is not a study (its report.md, "
               "trials.csv, ... are overwritten).")
 @_correction_option
 def study(config_path, quick, robots, conditions, courses, workers, out_dir, no_progress,
-          executor_kind, scheduler, tls_ca, tls_cert, tls_key, force, correction) -> None:
-    """Run a design study (resumable: finished trials are skipped) and write its report."""
+          executor_kind, scheduler, tls_ca, tls_cert, tls_key, insecure, paper, force,
+          correction) -> None:
+    """Run a design study (resumable: finished trials are skipped) and write its report.
+
+    Without --config or --quick it runs the paper's study (also --paper)."""
     from microgait.study.config import apply_overrides, default_study, load_study, quick_study
     from microgait.study.runner import run_study
 
     if config_path is not None and quick:
         raise ConfigError("--quick", "cannot be combined with --config")
+    if paper and (config_path is not None or quick):
+        raise ConfigError("--paper", "cannot be combined with --config or --quick")
+    if insecure and executor_kind != "dask":
+        raise ConfigError("--insecure", "needs --executor dask")
     if executor_kind == "local":
         dask_only = {"--scheduler": scheduler, "--tls-ca": tls_ca, "--tls-cert": tls_cert, "--tls-key": tls_key}
         for flag, value in dask_only.items():
@@ -310,11 +358,22 @@ def study(config_path, quick, robots, conditions, courses, workers, out_dir, no_
             force=force, config_path=config_path,
         )
     else:
-        from microgait.study.dask_executor import DaskExecutor, TLSFiles
+        from microgait.study.dask_executor import (
+            DaskExecutor,
+            TLSFiles,
+            check_scheduler_security,
+            parse_scheduler_address,
+        )
 
         tls = TLSFiles.from_options(tls_ca, tls_cert, tls_key)
+        if scheduler is not None:  # before Dask is imported or anything is written
+            check_scheduler_security(
+                parse_scheduler_address(scheduler), tls=tls is not None, insecure=insecure
+            )
         local_workers = None if scheduler else definition.workers
-        with DaskExecutor(workers=local_workers, scheduler=scheduler, tls=tls) as executor:
+        with DaskExecutor(
+            workers=local_workers, scheduler=scheduler, tls=tls, insecure=insecure
+        ) as executor:
             summary = run_study(
                 definition, out_dir, progress=not no_progress, executor=executor,
                 correction=correction, force=force, config_path=config_path,

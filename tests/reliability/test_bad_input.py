@@ -1084,13 +1084,14 @@ def _log_uniform(low: float, high: float) -> st.SearchStrategy[float]:
 VALID_EXTREMES: dict[str, st.SearchStrategy] = {
     "base.mass_kg": _log_uniform(MIN_MASS_KG, MAX_MASS_KG),
     "base.size_m.*": _log_uniform(MIN_LENGTH_M, MAX_LENGTH_M),
-    "gripper.sphere_radius_m": _log_uniform(0.009, MAX_LENGTH_M),  # > peripheral radius
+    # the peripheral spheres (radius 0.008 m on a 0.02 m ring) must lie within the sphere
+    "gripper.sphere_radius_m": _log_uniform(0.028, MAX_LENGTH_M),
     "gripper.sphere_mass_kg": _log_uniform(MIN_MASS_KG, MAX_MASS_KG),
-    "gripper.peripheral_ring_radius_m": _log_uniform(MIN_LENGTH_M, MAX_LENGTH_M),
+    "gripper.peripheral_ring_radius_m": _log_uniform(MIN_LENGTH_M, 0.035 - 0.008),
     "gripper.peripheral_mass_kg": _log_uniform(MIN_MASS_KG, MAX_MASS_KG),
     "limbs.#.link_lengths_m.*": _log_uniform(MIN_LENGTH_M, MAX_LENGTH_M),
     "limbs.#.link_density_kg_m": _log_uniform(MIN_MASS_KG, MAX_MASS_KG),
-    "limbs.#.link_radius_m": _log_uniform(MIN_LENGTH_M, MAX_LENGTH_M),
+    "limbs.#.link_radius_m": _log_uniform(MIN_LENGTH_M, 0.5),  # hips are >= 0.6 m apart
     "limbs.#.joints.#.mass_kg": _log_uniform(MIN_MASS_KG, MAX_MASS_KG),
     "limbs.#.joints.#.motor_radius_m": _log_uniform(MIN_LENGTH_M, MAX_LENGTH_M),
     "limbs.#.joints.#.armature_kgm2": st.one_of(st.just(0.0), _log_uniform(1e-12, 1e12)),

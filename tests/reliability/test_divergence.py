@@ -23,11 +23,11 @@ from reliability_support import BAD_COURSE, FIGURES, INJECT_AT_S, diverging_tria
 
 from microgait.control.computed_torque import ComputedTorqueController
 from microgait.execution.trial import TrialOptions, TrialRunner, run_trial
-from microgait.study.results import FAILURE_REASONS
 from microgait.planning.gait import condition_params
 from microgait.robots import load_robot
 from microgait.study.config import study_from_dict
 from microgait.study.ledger import Ledger, ledger_path
+from microgait.study.results import FAILURE_REASONS
 from microgait.study.runner import run_study
 
 #: How late after the bad state the trial may notice it [s]: the monitors run on chunks of

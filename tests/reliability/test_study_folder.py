@@ -355,11 +355,13 @@ def _make_read_only(folder: Path) -> object:
         for p in modes:
             p.chmod(0o555 if p.is_dir() else 0o444)
         return lambda: [p.chmod(m) for p, m in modes.items()]
-    mounted = subprocess.run(["mount", "--bind", str(folder), str(folder)], capture_output=True)
+    mounted = subprocess.run(
+        ["mount", "--bind", str(folder), str(folder)], check=False, capture_output=True
+    )
     if mounted.returncode != 0:
         pytest.skip(f"cannot make a read-only folder as root: {mounted.stderr!r}")
     remount = ["mount", "-o", "remount,bind,ro", str(folder)]
-    if subprocess.run(remount, capture_output=True).returncode != 0:
+    if subprocess.run(remount, check=False, capture_output=True).returncode != 0:
         subprocess.run(["umount", str(folder)], check=True)
         pytest.skip("cannot remount read-only")
     return lambda: subprocess.run(["umount", str(folder)], check=True)

@@ -158,6 +158,15 @@ class GripperSpec(_Frozen):
     def _peripherals_fit(self) -> GripperSpec:
         if self.peripheral_count and self.peripheral_radius_m >= self.sphere_radius_m:
             raise ValueError("peripheral_radius_m must be smaller than sphere_radius_m")
+        if (
+            self.peripheral_count
+            and self.peripheral_ring_radius_m + self.peripheral_radius_m > self.sphere_radius_m
+        ):
+            raise ValueError(  # the model places them on the sphere's contact face
+                "peripheral_ring_radius_m: the peripheral spheres must lie within the gripper "
+                f"sphere (ring {self.peripheral_ring_radius_m:g} m + sphere "
+                f"{self.peripheral_radius_m:g} m > sphere_radius_m {self.sphere_radius_m:g} m)"
+            )
         return self
 
 
@@ -235,6 +244,16 @@ class RobotSpec(_Frozen):
         sides = {limb.side for limb in self.limbs}
         if sides != {"left", "right"}:
             raise ValueError("limbs: at least one limb on each side (left and right) is needed")
+        for j, limb in enumerate(self.limbs):
+            for other in self.limbs[:j]:
+                gap = math.dist(limb.mount_position_m, other.mount_position_m)
+                if gap < limb.link_radius_m + other.link_radius_m:
+                    raise ValueError(
+                        f"limbs.{j}.mount_position_m: limb {limb.name}'s hip is {gap:.3g} m from "
+                        f"limb {other.name}'s, closer than their link radii together "
+                        f"({limb.link_radius_m + other.link_radius_m:g} m): the links would "
+                        "overlap at the hips"
+                    )
         return self
 
     @property
@@ -264,15 +283,22 @@ class RobotSpec(_Frozen):
 def _format_validation_error(error: ValidationError, prefix: str = "") -> ConfigError:
     first = error.errors()[0]
     loc = ".".join(str(part) for part in first["loc"])
-    field = ".".join(p for p in (prefix, loc) if p)
     message = first["msg"]
-    if message.startswith("Value error, "):
-        message = message[len("Value error, ") :]
+    message = message.removeprefix("Value error, ")
+    head, sep, rest = message.partition(": ")
+    if sep and _FIELD_PATH.fullmatch(head):  # a model check naming the field it is about
+        loc = ".".join(p for p in (loc, head) if p)
+        message = rest
+    field = ".".join(p for p in (prefix, loc) if p)
     if first["type"] == "extra_forbidden":
         message = "unknown field"
     elif first["type"] == "missing":
         message = "required field is missing"
     return ConfigError(field or prefix or "robot", message)
+
+
+#: A field path at the start of a model check's message (``limbs.2.mount_position_m``).
+_FIELD_PATH = re.compile(r"[a-z_]+(?:\.(?:[0-9]+|[a-z_]+))*")
 
 
 def robot_from_dict(data: dict[str, Any], prefix: str = "") -> RobotSpec:

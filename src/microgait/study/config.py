@@ -213,12 +213,22 @@ def load_study(path: str | Path) -> StudyDefinition:
     Relative robot paths are resolved against the file's directory.
 
     Raises:
-        ConfigError: unreadable or malformed file, or the first invalid field
-            (e.g. ``conditions.speed-slow.max_base_speed_m_s: Input should be greater than 0``).
+        ConfigError: unreadable or malformed file, a file that sets nothing (naming the
+            file: the paper's study is ``default_study()``, ``--paper``), or the first
+            invalid field (e.g. ``conditions.speed-slow.max_base_speed_m_s: Input should be
+            greater than 0``).
     """
     path = Path(path)
     text = read_config_text(path, "study")
-    return study_from_dict(parse_toml(text, path, "study"), base_dir=path.parent)
+    data = parse_toml(text, path, "study")
+    if not data or data == {"study": {}}:  # (an empty [conditions] table is an error below)
+        raise ConfigError(
+            str(path),
+            "the study file sets nothing, and an empty study would be the paper's 1600-trial "
+            "study: set [study] keys (courses, robots, ...) or [conditions.<name>] tables, or "
+            "ask for the paper's study with --paper",
+        )
+    return study_from_dict(data, base_dir=path.parent)
 
 
 def study_from_dict(data: Mapping[str, Any], base_dir: Path | None = None) -> StudyDefinition:

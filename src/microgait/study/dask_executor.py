@@ -24,9 +24,11 @@ on the cluster at a time, so a study of 10k+ trials never floods the scheduler.
 from __future__ import annotations
 
 import asyncio
+import ipaddress
 import os
 import pickle
 import re
+import sys
 import time
 import uuid
 from collections.abc import Iterator, Sequence
@@ -140,6 +142,42 @@ def parse_scheduler_address(text: str) -> str:
     return f"{scheme}://{match['host']}:{port}"
 
 
+def is_loopback_address(address: str) -> bool:
+    """Whether a parsed scheduler address (``scheme://host:port``) is on this machine."""
+    host = address.split("://", 1)[-1].rsplit(":", 1)[0].strip("[]")
+    if host.lower() == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:  # a host name: not resolved (that would need the network)
+        return False
+
+
+def check_scheduler_security(address: str, *, tls: bool, insecure: bool) -> None:
+    """Refuse a plain ``tcp://`` scheduler on another machine unless ``insecure``.
+
+    Over plain TCP the trial jobs and results cross the network unencrypted, and anyone
+    who reaches the scheduler can submit code to its workers. With ``insecure`` the study
+    runs anyway, after a warning on stderr.
+
+    Raises:
+        ConfigError: naming ``--scheduler``.
+    """
+    if tls or address.startswith("tls://") or is_loopback_address(address):
+        return
+    if not insecure:
+        raise ConfigError(
+            "--scheduler",
+            f"{address} is plain TCP to another machine: jobs and results would travel "
+            "unencrypted and unauthenticated; use tls://HOST:PORT with --tls-ca, --tls-cert "
+            "and --tls-key, or pass --insecure on a network you trust",
+        )
+    sys.stderr.write(
+        f"microgait: warning: --insecure: talking to {address} over unencrypted, "
+        "unauthenticated TCP\n"
+    )
+
+
 def worker_lost_result(job: Job, detail: str) -> Result:
     """The result recorded for a trial whose worker died on every attempt."""
     return {**error_result(job, detail), "failure_reason": WORKER_LOST}
@@ -165,6 +203,8 @@ class DaskExecutor:
         connect_timeout_s: give up connecting to ``scheduler`` after this long [s]
             (default: Dask's ``distributed.comm.timeouts.connect``, 30 s, also set by the
             environment variable ``DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT``).
+        insecure: allow a plain ``tcp://`` scheduler on another machine
+            (:func:`check_scheduler_security`; refused otherwise).
 
     Raises:
         ConfigError: Dask is not installed (naming ``--executor``), a bad scheduler address,
@@ -180,6 +220,7 @@ class DaskExecutor:
         retries: int | None = None,
         max_in_flight: int | None = None,
         connect_timeout_s: float | None = None,
+        insecure: bool = False,
     ) -> None:
         _import_distributed()
         for name, value in (("workers", workers), ("max_in_flight", max_in_flight)):
@@ -197,6 +238,8 @@ class DaskExecutor:
             )
         if tls is not None and not is_tls:
             raise ConfigError("--tls-ca", "TLS files need a tls:// scheduler address")
+        if self.scheduler is not None:
+            check_scheduler_security(self.scheduler, tls=is_tls, insecure=insecure)
         self.workers = None if self.scheduler else (workers or os.cpu_count() or 1)
         self.retries = DEFAULT_RETRIES if retries is None else retries
         self.tls = tls
