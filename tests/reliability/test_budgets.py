@@ -56,14 +56,19 @@ def test_wall_time_budget_ends_the_trial_as_timeout() -> None:
     assert elapsed < WALL_BUDGET_S + WALL_SLACK_S + 2.0  # + building the scene
 
 
+#: Wall budget of the planning test [s]: well below the ~0.4 s the failing search takes.
+PLANNING_BUDGET_S = 0.1
+
+
 def test_wall_time_budget_also_bounds_planning() -> None:
     gait = condition_params("baseline", {"singularity_threshold": 0.99})  # a slow, failing search
     result = run_trial(
-        load_robot("ypp"), 0, gait, "baseline", TrialOptions(wall_time_budget_s=WALL_BUDGET_S)
+        load_robot("ypp"), 0, gait, "baseline", TrialOptions(wall_time_budget_s=PLANNING_BUDGET_S)
     )
     FIGURES["budgets: trials"] += 1
     assert result.failure_reason == "timeout", (result.failure_reason, result.wall_time_s)
-    assert result.wall_time_s < WALL_BUDGET_S + 1.0
+    assert "while planning" in result.failure_detail
+    assert result.wall_time_s < PLANNING_BUDGET_S + 1.0
 
 
 @pytest.fixture(scope="module")
