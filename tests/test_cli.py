@@ -15,7 +15,7 @@ from microgait.robots import builtin_path
 
 def run(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [sys.executable, "-m", "microgait.cli", *args], capture_output=True, text=True, timeout=120
+        [sys.executable, "-m", "microgait.cli", *args], capture_output=True, text=True, timeout=120, check=False
     )
 
 
