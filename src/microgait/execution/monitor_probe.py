@@ -348,8 +348,14 @@ def run_probes(robot: RobotSpec, n: int, seed: int, workers: int = 1,
         return [run_probe(robot, i, seed, gait, hold_s) for i in range(n)]
     import concurrent.futures as cf
     import multiprocessing as mp
+    import os
 
-    with cf.ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
+    from microgait._process import die_with_driver  # workers end with the driver
+
+    with cf.ProcessPoolExecutor(
+        workers, mp_context=mp.get_context("spawn"), initializer=die_with_driver,
+        initargs=(os.getpid(),),
+    ) as pool:
         return list(
             pool.map(run_probe, [robot] * n, range(n), [seed] * n, [gait] * n, [hold_s] * n)
         )
