@@ -18,7 +18,7 @@ This module holds the module's vocabulary and its candidate generator; the strid
    the stride length), nearest first; then again from each modified target set.
 
 Other failures (a swing that cannot clear a handrail, a branch switch between key stages,
-a predicted self-collision) do not trigger a modification: they end the search for that
+a predicted self-collision, a joint speed beyond its limit) do not trigger a modification: they end the search for that
 target set with their own reason.
 """
 
@@ -50,6 +50,8 @@ class PlanProblem(str, Enum):
     RAIL_CLEARANCE = "rail_clearance"
     BRANCH_SWITCH = "branch_switch"
     SELF_COLLISION = "self_collision"
+    VELOCITY_LIMIT = "velocity_limit"
+    ASSIGNMENT = "target_assignment"
 
     @property
     def triggers_modification(self) -> bool:

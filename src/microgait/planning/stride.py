@@ -130,6 +130,9 @@ _BRANCH_PASSES = 2
 #: Iterations of the lift search and samples of the swing it checks.
 _LIFT_ITERATIONS = 10
 _CLEARANCE_SAMPLES = 160
+#: Most whole-body IK samples of one stride (memory stays bounded: a 0.6 m stride at the
+#: slowest speeds lasts about a minute, 3000 samples at the default 50 Hz).
+MAX_PLAN_SAMPLES = 20_000
 #: Largest transit lift the planner may use to clear handrails [m].
 MAX_TRANSIT_LIFT_M = 0.35
 
@@ -166,6 +169,9 @@ class StridePlanner:
             canonical_order(robot, gait.swing_order) if gait.swing_order != "opt" else None
         )
         self.orders = all_orders(self.limb_names)
+        self.velocity_limits = np.array(
+            [j.velocity_limit_rad_s for l in robot.limbs for j in l.joints]
+        )
         self.gripper_offset = robot.gripper.sphere_radius_m
         self.jaw_yaw_rad = float(np.radians(robot.gripper.jaw_yaw_deg))
         self._deadline: float | None = None
@@ -203,6 +209,12 @@ class StridePlanner:
         while queue:
             targets, mods = queue.pop(0)
             if not _valid_assignment(self.robot, targets):
+                ids = ", ".join(f"{n} {a.id}" for n, a in targets.items())
+                problems.append((
+                    PlanProblem.ASSIGNMENT, "",
+                    f"targets ({ids}): limbs of one side would share an anchor or swap "
+                    "their front-to-back order",
+                ))
                 continue
             result = self._plan_targets(stance, targets, mods)
             if isinstance(result, StridePlan):
@@ -295,8 +307,7 @@ class StridePlanner:
             orders = [self.orders[i] for i in ranked]
         problems: list[tuple[PlanProblem, str, str]] = []
         for order in orders:
-            if self._deadline is not None and time.perf_counter() > self._deadline:
-                raise PlanningFailure("timeout", "wall-time budget exceeded while planning")
+            self._check_deadline()
             plan_or_problem = self._plan_order(
                 stance, targets, order, lengths, lifts, target_poses, base_for, base_duration
             )
@@ -338,6 +349,9 @@ class StridePlanner:
         if problem is not None:
             return problem
         times, q, problem = self._whole_body_ik(stance, schedule, base, swings, target_poses)
+        if problem is not None:
+            return problem
+        problem = self._velocity_problem(times, q)
         if problem is not None:
             return problem
         report = self.collision.check(q.reshape(len(times), len(self.limb_names), 6))
@@ -394,6 +408,27 @@ class StridePlanner:
             )
         return lift, clearance
 
+    def _velocity_problem(self, times: np.ndarray, q: np.ndarray) -> tuple[PlanProblem, str, str] | None:
+        """The first planned joint speed beyond its limit (Table I), between planning
+        samples; the plan is not retimed (the gait parameters fix its timing)."""
+        if len(times) < 2:
+            return None
+        speed = np.abs(np.diff(q, axis=0)) / np.diff(times)[:, None]
+        ratio = speed / self.velocity_limits
+        i, j = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
+        if ratio[i, j] <= 1.0:
+            return None
+        limb = self.limb_names[j // 6]
+        return (
+            PlanProblem.VELOCITY_LIMIT, limb,
+            f"limb {limb} joint {j % 6 + 1} at {speed[i, j]:.3g} rad/s exceeds its velocity "
+            f"limit {self.velocity_limits[j]:.3g} rad/s at t={times[i]:.2f} s",
+        )
+
+    def _check_deadline(self) -> None:
+        if self._deadline is not None and time.perf_counter() > self._deadline:
+            raise PlanningFailure("timeout", "wall-time budget exceeded while planning")
+
     # -- low level ---------------------------------------------------------------------
     def _limb_poses_world(self, name, times, stance, schedule, swings, target_poses):
         """Planned end-effector poses (n, 3), (n, 3, 3) of limb ``name`` at stride times."""
@@ -427,6 +462,7 @@ class StridePlanner:
         failure = None
         conds = {}
         for k, name in enumerate(self.limb_names):
+            self._check_deadline()  # a long stride at a high rate costs seconds per limb
             P, R = self._limb_poses_world(name, times, stance, schedule, swings, target_poses)
             P_base = np.einsum("nji,nj->ni", R_b, P - p_b)
             R_base = np.einsum("nji,njk->nik", R_b, R)
@@ -475,6 +511,13 @@ class StridePlanner:
     def _whole_body_ik(self, stance, schedule, base, swings, target_poses):
         duration = schedule.stride_duration_s
         n = max(2, int(np.ceil(duration * self.gait.planning_rate_hz)) + 1)
+        if n > MAX_PLAN_SAMPLES:
+            raise PlanningFailure(
+                "planning",
+                f"a {duration:.1f} s stride at planning_rate_hz={self.gait.planning_rate_hz:g} "
+                f"needs {n} whole-body IK samples (at most {MAX_PLAN_SAMPLES}): lower "
+                "planning_rate_hz or raise the speeds",
+            )
         times = np.linspace(0.0, duration, n)
         q, failure, _ = self._solve_all(times, base, stance, schedule, swings, target_poses, False)
         if failure is not None:
