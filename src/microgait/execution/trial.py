@@ -26,8 +26,8 @@ from microgait import __version__
 from microgait.control.computed_torque import ComputedTorqueController, ControlGains
 from microgait.courses import generate_course
 from microgait.execution import kernel
-from microgait.execution.kernel import StepLoop
 from microgait.execution.collisions import CollisionWatch
+from microgait.execution.kernel import StepLoop
 from microgait.execution.monitor import GraspMonitor, MonitorSettings, WrenchMonitor
 from microgait.execution.recorder import StrideRecorder
 from microgait.execution.scene import Scene, build_scene
@@ -41,7 +41,6 @@ from microgait.planning.stride import (
     StridePlanner,
 )
 from microgait.robots.spec import RobotSpec
-from microgait.wrench import ContactModel
 
 
 def _mujoco_warning(message: str) -> None:
@@ -214,9 +213,6 @@ class TrialRunner:
         self.planner = StridePlanner(robot, self.course, gait)
         self.metrics = MetricAccumulator(self.dt, robot.total_mass_kg)
         g = robot.gripper
-        self.contact_model = ContactModel(
-            friction_coefficient=g.friction, grasp_force_n=g.grasp_force_n
-        )
         self.grasp_monitor = GraspMonitor(len(robot.limbs), g.sphere_radius_m)
         self.wrench_monitor = WrenchMonitor(robot, MonitorSettings.of(gait))
         self.time_outside_s = 0.0

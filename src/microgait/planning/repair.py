@@ -33,15 +33,6 @@ if TYPE_CHECKING:
     from microgait.robots.spec import RobotSpec
 
 
-class Trigger(str, Enum):
-    """Why a modification was made (the failure of the plan it replaced)."""
-
-    IK_FAILURE = "ik_failure"
-    """A key stage is unreachable or outside the joint limits."""
-    NEAR_SINGULAR = "near_singular"
-    """A key-stage configuration is near a kinematic singularity."""
-
-
 class PlanProblem(str, Enum):
     """What made one candidate plan (targets and order) infeasible."""
 
@@ -66,7 +57,8 @@ class Modification:
     Attributes:
         stride: the stride's index in the trial (set by the trial; -1 in a lone plan).
         limb: the limb whose key-stage failure triggered it.
-        trigger: :class:`Trigger` value.
+        trigger: the :class:`PlanProblem` value that triggered it (``ik_failure`` or
+            ``near_singular``; any kind with ``repair_triggers = "any"``).
         from_anchor / to_anchor: anchor ids of a target change (None for an order change).
         from_order / to_order: swing orders of an order change (None for a target change).
     """
