@@ -9,6 +9,6 @@ from microgait.execution.scene import build_scene
 from microgait.robots import load_robot
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def cached_scene(robot: str, seed: int, base_height: float = 0.8):
     return build_scene(load_robot(robot), generate_course(seed), base_height)

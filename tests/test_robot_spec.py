@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import tomllib
 
 import mujoco
 import numpy as np
@@ -12,8 +13,6 @@ from microgait.errors import ConfigError
 from microgait.robots import BUILTIN_ROBOTS, builtin_path, load_robot, robot_from_dict
 from microgait.robots.kinematics import LimbKinematics
 from microgait.robots.mjcf import RobotIndex, robot_model_spec
-
-import tomllib
 
 
 def _model(name: str) -> mujoco.MjModel:

@@ -5,14 +5,13 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
+from scene_cache import cached_scene
 
 from microgait.control.computed_torque import ComputedTorqueController, step_controlled
 from microgait.control.ik import LimbIK
 from microgait.execution.grasp_probe import pull_test
 from microgait.robots import BUILTIN_ROBOTS, load_robot
 from microgait.robots.mjcf import robot_model_spec
-
-from scene_cache import cached_scene
 
 
 def _warnings(data: mujoco.MjData) -> int:

@@ -7,7 +7,6 @@ import dataclasses
 import numpy as np
 import pytest
 
-from microgait.courses import generate_course
 from microgait.courses.anchors import Course
 from microgait.execution.trial import TrialRunner
 from microgait.planning.gait import condition_params

@@ -683,8 +683,7 @@ class TrialRunner:
         if not monitor.current(key):
             monitor.rebuild(key, self._stance_contacts(key, contacts), com)
         margin = monitor.margin(com, wrench_world)
-        if margin < self.min_margin:
-            self.min_margin = margin
+        self.min_margin = min(self.min_margin, margin)
         if margin < 0.0:
             self.time_outside_s += CHUNK_STEPS * self.dt
         if monitor.infeasible(margin):

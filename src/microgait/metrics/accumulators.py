@@ -71,7 +71,7 @@ class MovingDifference:
 
 
 class _MagnitudeStats:
-    __slots__ = ("sum_sq", "peak", "n")
+    __slots__ = ("n", "peak", "sum_sq")
 
     def add_many(self, magnitudes: np.ndarray) -> None:
         if len(magnitudes):
@@ -86,8 +86,7 @@ class _MagnitudeStats:
 
     def add(self, magnitude: float) -> None:
         self.sum_sq += magnitude * magnitude
-        if magnitude > self.peak:
-            self.peak = magnitude
+        self.peak = max(self.peak, magnitude)
         self.n += 1
 
     def rms(self) -> float:

@@ -79,7 +79,7 @@ _HALF_TURN_Z = np.diag([-1.0, -1.0, 1.0])
 
 
 def grasp_rotation(
-    anchor: "Anchor", heading_world: np.ndarray, jaw_yaw_rad: float = 0.0
+    anchor: Anchor, heading_world: np.ndarray, jaw_yaw_rad: float = 0.0
 ) -> np.ndarray:
     """Tool frame for grasping ``anchor``: the anchor's full 6D frame ("full 6D limb
     manipulation", methods.tex), or that frame turned half a turn about the contact normal.
@@ -110,7 +110,7 @@ def grasp_rotation(
     return jaw @ np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])  # jaw @ Rz(-yaw)
 
 
-def grasp_rotation_free_yaw(anchor: "Anchor", hip_world: np.ndarray) -> np.ndarray:
+def grasp_rotation_free_yaw(anchor: Anchor, hip_world: np.ndarray) -> np.ndarray:
     """The older, free-yaw tool frame (``grasp_yaw = "free"``): z = the contact normal,
     x = the hip-to-anchor direction projected on the rail plane. The rotation about the
     normal is then chosen for the wrist's convenience, not by the anchor."""
@@ -125,7 +125,7 @@ def grasp_rotation_free_yaw(anchor: "Anchor", hip_world: np.ndarray) -> np.ndarr
 
 def grasp_frame(
     rule: str,
-    anchor: "Anchor",
+    anchor: Anchor,
     hip_world: np.ndarray,
     heading_world: np.ndarray,
     jaw_yaw_rad: float = 0.0,

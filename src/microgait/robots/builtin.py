@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 from importlib import resources
 from pathlib import Path
 
@@ -18,7 +18,7 @@ def builtin_path(name: str) -> Path:
     return Path(str(resources.files("microgait.robots") / "builtin" / f"{name}.toml"))
 
 
-@lru_cache(maxsize=None)
+@cache
 def _builtin(name: str) -> RobotSpec:
     return load_robot_toml(builtin_path(name))
 
