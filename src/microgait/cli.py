@@ -198,6 +198,37 @@ def scene(robot_name: str, course_seed: int, base_height: float, out: Path) -> N
 
 
 @main.command()
+@click.option("--robot", "robot_name", required=True,
+              help="Built-in robot (ypp, rpp) or a robot TOML file.")
+@click.option("--format", "fmt", required=True, type=click.Choice(["mjcf", "urdf"]),
+              help="mjcf: the robot's MuJoCo model alone (no course); urdf: the same links, "
+              "joints, limits and inertias with a floating root link 'base' (ROS, Pinocchio).")
+@click.option("--out", required=True, type=click.Path(path_type=Path), help="File to write.")
+def export(robot_name: str, fmt: str, out: Path) -> None:
+    """Write a robot model for other tools (the world with a course: microgait scene)."""
+    from microgait.robots import load_robot
+    from microgait.robots.mjcf import robot_model_spec
+    from microgait.robots.mjcf_text import spec_to_xml
+    from microgait.robots.urdf import model_urdf
+
+    try:
+        robot = load_robot(robot_name)
+    except ConfigError as error:  # name the option (a spec's own field stays in the message)
+        message = error.message if error.field == "robot" else str(error)
+        raise ConfigError("--robot", message) from None
+    _check_output_file("--out", out)
+    spec = robot_model_spec(robot)
+    model = spec.compile()
+    text = spec_to_xml(spec) if fmt == "mjcf" else model_urdf(model, robot)
+    try:
+        out.write_text(text, encoding="utf-8")
+    except OSError as error:
+        raise ConfigError("--out", f"cannot write {out}: {error.strerror or error}") from None
+    click.echo(f"wrote {out} ({fmt}: {model.nbody - 1} bodies, {model.njnt - 1} joints, "
+               f"{model.body_mass.sum():.3f} kg)")
+
+
+@main.command()
 @click.option(
     "--input",
     "input_path",
