@@ -103,6 +103,24 @@ def _check_display() -> None:
             "needs a display (DISPLAY and WAYLAND_DISPLAY are not set); record the trial "
             "headless with --video FILE.mp4 instead",
         )
+    if sys.platform.startswith("linux"):  # a display that is set but does not answer
+        import warnings
+
+        try:
+            import glfw
+        except ImportError:
+            raise ConfigError("--view", "needs the glfw package (pip install glfw)") from None
+        with warnings.catch_warnings():  # GLFW reports a failed init as a warning dump
+            warnings.simplefilter("ignore")
+            opened = glfw.init()
+        if not opened:
+            shown = os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+            raise ConfigError(
+                "--view",
+                f"cannot open the display {shown!r} (GLFW failed to start); record the trial "
+                "headless with --video FILE.mp4 instead",
+            )
+        glfw.terminate()
 
 
 def _check_output_file(flag: str, path: Path) -> None:
