@@ -16,6 +16,8 @@ import collections
 import time
 
 from microgait.execution import kernel
+from microgait.execution import trial as trial_module
+from microgait.execution.feedback import rebase
 from microgait.execution.trial import TrialOptions, TrialRunner
 from microgait.planning.gait import condition_params
 from microgait.robots import load_robot
@@ -26,10 +28,10 @@ PARTS = [  # (object attribute path, method, label); nested labels are parts of 
     ("", "_check_wrench", "  wrench monitor"),
     ("grasp_monitor", "update_block", "  grasp monitor"),
     ("recorder", "filtered_wrench", "  filtered wrench"),
-    ("", "_swing_feedback", "swing feedback"),
-    ("", "_feedback_schedule", "feedback schedule"),
+    ("feedback", "update", "swing feedback"),
+    ("feedback", "schedule", "feedback schedule"),
     ("", "_event", "gripper events"),
-    ("", "_rebase", "  re-grasp rebasing"),
+    ("@trial", "rebase", "  re-grasp rebasing"),
     ("", "_spline", "joint splines"),
     ("recorder", "flush", "metrics flush"),
     ("_loop", "run", "compiled 1 kHz loop"),
@@ -56,11 +58,14 @@ def sections(robot: str, condition: str, course: int, traversal_m: float, compil
         TrialOptions(traversal_m=traversal_m, compiled_loop=compiled),
     )
     for path, name, label in PARTS:
-        owner = getattr(runner, path) if path else runner
+        owner = trial_module if path == "@trial" else getattr(runner, path) if path else runner
         if owner is not None:
             _wrap(owner, name, label, acc)
     t = time.perf_counter()
-    result = runner.run()
+    try:
+        result = runner.run()
+    finally:
+        trial_module.rebase = rebase
     wall = time.perf_counter() - t
     top = sum(v for k, v in acc.items() if not k.startswith(" "))
     per_step = {

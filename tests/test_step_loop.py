@@ -83,13 +83,13 @@ def test_no_jit_environment_variable_selects_the_python_loop() -> None:
         "print(kernel.available(), kernel.unavailable_reason());"
         "r = TrialRunner(load_robot('ypp'), 0, condition_params('baseline'), 'baseline',"
         " TrialOptions(max_strides=1));"
-        "print(r._loop is None, r.run().success)"
+        "print(r._loop is None, r.run().outcome)"
     )
     env = dict(os.environ, MICROGAIT_NO_JIT="1")
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
                          text=True, check=True).stdout.split("\n")
     assert out[0] == "False disabled by MICROGAIT_NO_JIT"
-    assert out[1] == "True True"
+    assert out[1] == "True completed_strides"
 
 
 def test_an_unusable_numba_cache_still_gives_the_compiled_loop(monkeypatch) -> None:

@@ -48,6 +48,7 @@ def test_cli_trial_json() -> None:
                 "traversal_time_s", "strides", "sim_steps", "wall_time_s", "params", "versions",
                 "metrics"):
         assert key in data
-    assert data["success"] and data["strides"] == 1
+    assert data["outcome"] == "completed_strides" and not data["success"]
+    assert data["failure_reason"] is None and data["strides"] == 1
     assert data["params"]["swing_speed_limit_m_s"] == 0.8
     assert set(data["versions"]) == {"microgait", "mujoco", "numpy"}

@@ -9,15 +9,17 @@ import numpy as np
 import pytest
 
 from microgait.errors import ConfigError
+from microgait.execution.series import SeriesBuilder, TrialSeries
 from microgait.metrics.plots import DPI, FIGSIZE_IN, plot_trial, stance_intervals
 
 LIMBS = ("LF", "RF", "LH", "RH")
 RECORD_DT_S = 0.01
 
 
-def synthetic_series(duration_s: float = 6.0) -> list[tuple]:
-    """Rows as TrialRunner._record_step writes them, with one limb swinging at a time."""
-    rows = []
+def synthetic_series(duration_s: float = 6.0, limbs: tuple[str, ...] = LIMBS) -> TrialSeries:
+    """A series as the trial records it, with one limb swinging at a time."""
+    builder = SeriesBuilder(list(limbs))
+    n = len(limbs)
     for k in range(1, round(duration_s / RECORD_DT_S) + 1):
         t = k * RECORD_DT_S
         wrench = (
@@ -26,19 +28,31 @@ def synthetic_series(duration_s: float = 6.0) -> list[tuple]:
             else (0.0,) * 6
         )
         margin = 150.0 - 120.0 * math.sin(t) ** 2 if t >= 0.1 else float("nan")
-        swinging = int(t // 1.5) % len(LIMBS)
+        swinging = int(t // 1.5) % n
         in_swing = (t % 1.5) > 0.3
-        stance = [0.0 if (i == swinging and in_swing) else 1.0 for i in range(len(LIMBS))]
-        rows.append((t, 0.1 * t, 0.1 + 0.05 * math.sin(t), *wrench, margin, *stance))
-    return rows
+        stance = [0.0 if (i == swinging and in_swing) else 1.0 for i in range(n)]
+        builder.append(
+            time=t, stride=int(t // 6.0), distance=0.1 * t, speed=0.1 + 0.05 * math.sin(t),
+            base_position=(0.1 * t, 0.0, 0.0), base_quaternion=(1.0, 0.0, 0.0, 0.0),
+            base_linear_velocity=(0.1, 0.0, 0.0), base_angular_velocity=(0.0, 0.0, 0.0),
+            joint_position=np.zeros(6 * n), joint_velocity=np.zeros(6 * n),
+            joint_torque=np.zeros(6 * n), holding=stance, adhesion=stance,
+            touch=np.array(stance) * 5.0, wholebody_wrench=wrench,
+            swing_wrench=np.full(6, np.nan), margin=margin,
+        )
+    return builder.build()
 
 
-def fake_runner(series: list[tuple]) -> SimpleNamespace:
+def fake_runner(series: TrialSeries) -> SimpleNamespace:
     return SimpleNamespace(
         series=series,
         robot=SimpleNamespace(limb_names=LIMBS),
         gait=SimpleNamespace(wrench_residual_threshold_n=130.0),
     )
+
+
+def rows(series: TrialSeries, sl: slice) -> TrialSeries:
+    return TrialSeries({k: v[sl] for k, v in series.items()}, series.limb_names)
 
 
 def fake_result(success: bool = True) -> SimpleNamespace:
@@ -71,20 +85,20 @@ def test_plot_writes_a_drawn_png_of_the_expected_size(tmp_path, success):
 
 def test_empty_series_is_a_one_line_config_error(tmp_path):
     with pytest.raises(ConfigError) as info:
-        plot_trial(fake_runner([]), fake_result(), tmp_path / "t.png")
+        plot_trial(fake_runner(SeriesBuilder(list(LIMBS)).build()), fake_result(), tmp_path / "t.png")
     assert info.value.field == "--plot"
     assert "\n" not in str(info.value)
     assert not (tmp_path / "t.png").exists()
 
 
-def test_series_of_the_wrong_width_is_rejected(tmp_path):
-    rows = [row[:-1] for row in synthetic_series(1.0)]  # one limb flag missing
-    with pytest.raises(ValueError, match="columns"):
-        plot_trial(fake_runner(rows), fake_result(), tmp_path / "t.png")
+def test_series_of_other_limbs_is_rejected(tmp_path):
+    other = synthetic_series(1.0, limbs=("A", "B", "C"))  # not the robot's limbs
+    with pytest.raises(ValueError, match="limbs"):
+        plot_trial(fake_runner(other), fake_result(), tmp_path / "t.png")
 
 
 def test_single_row_series_still_plots(tmp_path):
-    path = plot_trial(fake_runner(synthetic_series()[50:51]), fake_result(), tmp_path / "t.png")
+    path = plot_trial(fake_runner(rows(synthetic_series(), slice(50, 51))), fake_result(), tmp_path / "t.png")
     assert path.exists()
 
 

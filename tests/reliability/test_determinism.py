@@ -54,7 +54,7 @@ def test_same_trial_twice_in_one_process_is_bitwise_identical() -> None:
     run_trial_job(one_stride_job(2))  # another trial in between: no state may leak
     again = run_trial_job(one_stride_job(1))
     FIGURES["determinism: trial runs"] += 3
-    assert first["success"] and first["sim_steps"] > 1000, first
+    assert first["outcome"] == "completed_strides" and first["sim_steps"] > 1000, first
     assert canonical(first) == canonical(again)
     assert first["versions"] == VERSIONS
 

@@ -12,27 +12,22 @@ limits (the actuators' ctrlrange enforces the same).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
 
+from microgait.constants import DEFAULT_KD_PER_S, DEFAULT_KP_PER_S2
 from microgait.robots.mjcf import RobotIndex
 from microgait.robots.spec import RobotSpec
-
-#: Default proportional gain [1/s^2] (inertia-scaled): stiff enough that the closed chain
-#: of four anchored limbs and the base tracks the plan (see docs/decisions.md).
-DEFAULT_KP = 1.0e4
-#: Default derivative gain [1/s]: over-damped for a limb alone, it damps the ~2 Hz mode of
-#: the heavy base on its stance limbs (200 left it oscillating +-10 mm; 1000 chatters).
-DEFAULT_KD = 600.0
 
 
 @dataclass(frozen=True)
 class ControlGains:
     """Inertia-scaled PD gains of the computed-torque law."""
 
-    kp_per_s2: float = DEFAULT_KP
-    kd_per_s: float = DEFAULT_KD
+    kp_per_s2: float = DEFAULT_KP_PER_S2
+    kd_per_s: float = DEFAULT_KD_PER_S
 
 
 class ComputedTorqueController:
@@ -59,7 +54,9 @@ class ComputedTorqueController:
         self._acc = np.zeros(model.nv)
         self._tau = np.zeros(model.nv)
         self.last_torque = np.zeros(len(index.dof_limb))
+        self._zero = np.zeros(len(index.dof_limb))
         self._data: mujoco.MjData | None = None
+        self._views: LawViews
 
     def torques(
         self,
@@ -72,8 +69,6 @@ class ComputedTorqueController:
 
         ``data`` must hold fresh dynamics (after ``mj_step1`` or ``mj_forward``).
         """
-        if data is not self._data:
-            self._bind(data)
         tau = self._compute(data, q_des, qd_des, qdd_des, out=np.empty(len(self.torque_limit)))
         np.clip(tau, -self.torque_limit, self.torque_limit, out=tau)
         self.last_torque = tau
@@ -88,43 +83,84 @@ class ComputedTorqueController:
     ) -> np.ndarray:
         """Compute the torques and write them to the motors' ``ctrl``.
 
-        The hot path of the 1 kHz loop: no allocation, views of ``data`` cached per
-        MjData. The motors' ctrlrange (ctrllimited, ± the torque limit) saturates the
-        torque inside MuJoCo, so ``ctrl`` holds the unsaturated law and
-        ``actuator_force`` the applied torque. Returns the ``ctrl`` view of the motors.
+        The hot path of the Python 1 kHz loop: views of ``data`` cached per MjData. The
+        motors' ctrlrange (ctrllimited, ± the torque limit) saturates the torque inside
+        MuJoCo, so ``ctrl`` holds the unsaturated law and ``actuator_force`` the applied
+        torque. Returns the ``ctrl`` view of the motors.
         """
-        if data is not self._data:
-            self._bind(data)
-        return self._compute(data, q_des, qd_des, qdd_des, out=self._ctrl)
+        return self._compute(data, q_des, qd_des, qdd_des, out=self.views(data).ctrl)
 
-    def _bind(self, data: mujoco.MjData) -> None:
-        """Cache views of ``data``'s arrays (MjData buffers never move)."""
-        idx = self.index
-        dof = idx.dof_slice
-        self._data = data
-        self._q = data.qpos[idx.qpos_slice]
-        self._qd = data.qvel[dof]
-        self._bias = data.qfrc_bias[dof]
-        self._ctrl = data.ctrl[idx.motor_slice]
-        self._acc_limb = self._acc[dof]
-        self._tau_limb = self._tau[dof]
-        n = len(idx.dof_limb)
-        self._e = np.zeros(n)
-        self._ed = np.zeros(n)
+    def views(self, data: mujoco.MjData) -> LawViews:
+        """The arrays the law reads and writes for ``data`` (cached; MjData buffers never
+        move). The compiled loop (:mod:`microgait.execution.kernel`) runs the same law on
+        the same views."""
+        if data is not self._data:
+            idx = self.index
+            dof = idx.dof_slice
+            self._data = data
+            self._views = LawViews(
+                q=data.qpos[idx.qpos_slice],
+                qd=data.qvel[dof],
+                bias=data.qfrc_bias[dof],
+                ctrl=data.ctrl[idx.motor_slice],
+                acc=self._acc,
+                tau=self._tau,
+                acc_limb=self._acc[dof],
+                tau_limb=self._tau[dof],
+            )
+        return self._views
 
     def _compute(self, data, q_des, qd_des, qdd_des, out: np.ndarray) -> np.ndarray:
-        """Unsaturated torques of the law, written to ``out`` (``data`` bound)."""
-        kp, kd = self.gains.kp_per_s2, self.gains.kd_per_s
-        e, ed, acc = self._e, self._ed, self._acc_limb
-        np.subtract(q_des, self._q, out=e)
-        np.subtract(qd_des, self._qd, out=ed)
-        np.multiply(e, kp, out=acc)
-        ed *= kd
-        acc += ed
-        if qdd_des is not None:
-            acc += qdd_des
-        mujoco.mj_mulM(self.model, data, self._tau, self._acc)
-        return np.add(self._tau_limb, self._bias, out=out)
+        """Unsaturated torques of the law, written to ``out``."""
+        v = self.views(data)
+        if qdd_des is None:
+            qdd_des = self._zero
+        commanded_acceleration(
+            q_des, v.q, qd_des, v.qd, qdd_des, self.gains.kp_per_s2, self.gains.kd_per_s,
+            v.acc_limb,
+        )
+        mujoco.mj_mulM(self.model, data, v.tau, v.acc)
+        joint_torque(v.tau_limb, v.bias, out)
+        return out
+
+
+class LawViews(NamedTuple):
+    """The arrays of Eq. (3) for one MjData: views of its state, its bias forces and the
+    motors' controls, and the controller's acceleration and torque buffers (length nv;
+    ``*_limb`` are their limb-joint views)."""
+
+    q: np.ndarray
+    qd: np.ndarray
+    bias: np.ndarray
+    ctrl: np.ndarray
+    acc: np.ndarray
+    tau: np.ndarray
+    acc_limb: np.ndarray
+    tau_limb: np.ndarray
+
+
+def commanded_acceleration(
+    q_cmd: np.ndarray,
+    q: np.ndarray,
+    qd_des: np.ndarray,
+    qd: np.ndarray,
+    qdd_des: np.ndarray,
+    kp: float,
+    kd: float,
+    out: np.ndarray,
+) -> None:
+    """The acceleration of Eq. (3), ``q̈_des + K_P e + K_D ė``, written to ``out``.
+
+    The one definition of the law's feedback: the Python loop calls it as it is, the
+    compiled loop calls it compiled by numba (the same IEEE operations in the same order,
+    so both give the same bits).
+    """
+    out[:] = (q_cmd - q) * kp + (qd_des - qd) * kd + qdd_des
+
+
+def joint_torque(m_acc: np.ndarray, bias: np.ndarray, out: np.ndarray) -> None:
+    """Eq. (3)'s torque from ``M(q) q̈`` (MuJoCo's ``mj_mulM``) and ``C(q, q̇) q̇``."""
+    out[:] = m_acc + bias
 
 
 def step_controlled(

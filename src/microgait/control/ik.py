@@ -25,11 +25,10 @@ from functools import cached_property
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from microgait.constants import DEFAULT_SINGULARITY_THRESHOLD
 from microgait.robots.kinematics import LimbKinematics, axis_rotation, axis_rotations, conditionings
 from microgait.robots.spec import LimbSpec
 
-#: Default inverse condition number below which a configuration counts as near-singular.
-DEFAULT_SINGULARITY_THRESHOLD = 0.02
 
 _AXIS_LETTER = {"roll": "X", "pitch": "Y", "yaw": "Z"}
 _AXIS_INDEX = {"roll": 0, "pitch": 1, "yaw": 2}

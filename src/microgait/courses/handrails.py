@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from microgait.constants import TRAVERSAL_M
 from microgait.courses.anchors import Anchor, Course
 from microgait.errors import ConfigError
 
@@ -37,7 +38,7 @@ class CourseParams:
     in_pair_dz_m: tuple[float, float] = (-0.15, 0.15)
     max_rotation_deg: float = 22.5
     #: Distance the robot must travel [m]; the course covers it plus the start stance.
-    traversal_m: float = 10.0
+    traversal_m: float = TRAVERSAL_M
     #: Extra course length beyond the start stance and the traversal [m].
     margin_m: float = 3.0
     #: Handrail box half extents in the anchor frame: along the rail, across, thickness [m].

@@ -15,6 +15,8 @@ from llvmlite import ir
 from numba import types
 from numba.extending import intrinsic
 
+from microgait.control.computed_torque import commanded_acceleration, joint_torque
+
 
 @intrinsic
 def _call2(typingctx, fn, a, b):
@@ -44,39 +46,44 @@ def _call4(typingctx, fn, a, b, c, d):
     return sig, codegen
 
 
+_acceleration = numba.njit(commanded_acceleration)
+_torque = numba.njit(joint_torque)
+
+
 @numba.njit(nogil=True, cache=True)
-def step_loop(s0, s1, q_des, qd_des, qdd_des, sens, tau_buf, qvel_buf, q_buf, ctrl_rec,
-              step1, step2, mulm, m_ptr, d_ptr, correction, kp, kd, q, qd, bias, ctrl,
-              acc, acc_ptr, acc_lo, tau, tau_ptr, tau_lo, warning, bad, sensordata,
-              motor_force, ctrl_all):
+def step_loop(s0, s1, stride, records, mj, law, watch):
     """Steps ``s0 .. s1-1`` of a stride; returns ``s1``, or the step whose state went bad
     (MuJoCo raised one of the ``bad`` counters in ``warning``; that step is not recorded).
 
     Per step, as the Python loop of :meth:`TrialRunner._execute` does it: the command
-    ``q_des[s] + correction``, ``mj_step1``, the computed-torque law operation for
-    operation as :meth:`ComputedTorqueController._compute` (no fastmath: no reordering or
-    contraction), ``mj_step2``, the counters, the rows of the stride's buffers.
+    ``q_des[s] + correction``, ``mj_step1``, the computed-torque law of
+    :mod:`microgait.control.computed_torque` (its own two functions, compiled), ``mj_step2``,
+    the counters, the rows of the stride's buffers.
+
+    Args (tuples, unpacked in this order):
+        stride: ``q_des, qd_des, qdd_des``, the stride's (n_steps, n) joint targets.
+        records: ``sens, tau, qvel, q, ctrl``, the stride's per-step buffers (``ctrl`` with
+            no rows: not recorded).
+        mj: addresses of ``mj_step1``, ``mj_step2``, ``mj_mulM``, the model, the data.
+        law: ``kp, kd, correction`` and the controller's views (``LawViews``): ``q, qd,
+            bias, ctrl, acc, tau, acc_limb, tau_limb``, with the addresses of ``acc`` and
+            ``tau``.
+        watch: ``warning`` (mjData.warning as ints), ``bad`` (indices of the counters that
+            end the trial), ``sensordata``, the motors' ``actuator_force``, ``data.ctrl``.
     """
-    n = q.shape[0]
-    q_cmd = np.empty(n)
-    e = np.empty(n)
-    ed = np.empty(n)
+    q_des, qd_des, qdd_des = stride
+    sens, tau_buf, qvel_buf, q_buf, ctrl_rec = records
+    step1, step2, mulm, m_ptr, d_ptr = mj
+    kp, kd, correction, q, qd, bias, ctrl, acc_limb, tau_limb, acc_ptr, tau_ptr = law
+    warning, bad, sensordata, motor_force, ctrl_all = watch
+    q_cmd = np.empty(q.shape[0])
     record_ctrl = ctrl_rec.shape[0] > 0
     for s in range(s0, s1):
-        for i in range(n):
-            q_cmd[i] = q_des[s, i] + correction[i]
+        q_cmd[:] = q_des[s] + correction
         _call2(step1, m_ptr, d_ptr)
-        for i in range(n):
-            e[i] = q_cmd[i] - q[i]
-            ed[i] = qd_des[s, i] - qd[i]
-        for i in range(n):
-            a = e[i] * kp
-            a += ed[i] * kd
-            a += qdd_des[s, i]
-            acc[acc_lo + i] = a
+        _acceleration(q_cmd, q, qd_des[s], qd, qdd_des[s], kp, kd, acc_limb)
         _call4(mulm, m_ptr, d_ptr, tau_ptr, acc_ptr)
-        for i in range(n):
-            ctrl[i] = tau[tau_lo + i] + bias[i]
+        _torque(tau_limb, bias, ctrl)
         _call2(step2, m_ptr, d_ptr)
         for b in bad:
             if warning[b] != 0:

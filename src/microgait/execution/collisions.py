@@ -20,6 +20,7 @@ import mujoco
 import numpy as np
 
 from microgait.courses.anchors import Course
+from microgait.outcome import FailureReason
 from microgait.robots.mjcf import BODY_BIT
 from microgait.robots.spec import RobotSpec
 
@@ -33,7 +34,7 @@ OTHER_OWNER = -3
 class Collision:
     """A forbidden contact: ``reason`` (``self_collision`` / ``rail_collision``) and text."""
 
-    reason: str
+    reason: FailureReason
     detail: str
 
 
@@ -97,13 +98,13 @@ class CollisionWatch:
                     continue
                 whose = f"limb {self.robot.limbs[limb].name}" if limb >= 0 else "the base"
                 return Collision(
-                    "rail_collision",
+                    FailureReason.RAIL_COLLISION,
                     f"{self.names[part]} touched handrail {self.names[rail]} "
                     f"(not an anchor of {whose}) at t={data.time:.3f} s",
                 )
             if o1 != o2 and o1 != OTHER_OWNER and o2 != OTHER_OWNER:
                 return Collision(
-                    "self_collision",
+                    FailureReason.SELF_COLLISION,
                     f"{self.names[g1]} touched {self.names[g2]} at t={data.time:.3f} s",
                 )
         return None

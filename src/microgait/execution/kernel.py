@@ -140,9 +140,9 @@ def _warm(fn: Any) -> None:
     """Compile (or load from numba's cache) the loop for the argument types of a trial,
     with an empty step range: the first trial does not pay for it."""
     v, m = np.zeros(4), np.zeros((2, 4))
-    fn(0, 0, m, m, m, m, m, m, m, np.zeros((0, 4)),
-       0, 0, 0, 0, 0, v, 1.0, 1.0, v, v, v, v, v, 0, 0, v, 0, 0,
-       np.zeros(4, dtype=np.intc), np.zeros(1, dtype=np.int64), v, v, v)
+    fn(0, 0, (m, m, m), (m, m, m, m, np.zeros((0, 4))), (0, 0, 0, 0, 0),
+       (1.0, 1.0, v, v, v, v, v, v, v, 0, 0),
+       (np.zeros(4, dtype=np.intc), np.zeros(1, dtype=np.int64), v, v, v))
 
 
 def _load() -> Any:
@@ -189,29 +189,28 @@ class StepLoop:
         if kernel is None:
             raise RuntimeError(f"compiled step loop unavailable: {_LOAD_ERROR}")
         fn, addresses = kernel
-        c = controller
-        if c._data is not data:
-            c._bind(data)
+        law = controller.views(data)
         warning = np.ctypeslib.as_array(
             (ctypes.c_int * (2 * len(data.warning))).from_address(data._address + warning_offset())
         )
         bad = np.array([2 * b + 1 for b in BAD_STATE_WARNINGS], dtype=np.int64)  # .number
-        dof = c.index.dof_slice
         self._fn = fn
-        # everything but the step range and the stride's arrays, in step_loop's order
-        self._fixed = (
-            *addresses, model._address, data._address, correction,
-            c.gains.kp_per_s2, c.gains.kd_per_s, c._q, c._qd, c._bias, c._ctrl,
-            c._acc, c._acc.ctypes.data, dof.start, c._tau, c._tau.ctypes.data, dof.start,
-            warning, bad, data.sensordata, motor_force, data.ctrl,
+        step1, step2, mulm = addresses
+        self._mj = (step1, step2, mulm, model._address, data._address)
+        gains = controller.gains
+        self._law = (
+            gains.kp_per_s2, gains.kd_per_s, correction, law.q, law.qd, law.bias, law.ctrl,
+            law.acc_limb, law.tau_limb, law.acc.ctypes.data, law.tau.ctypes.data,
         )
-        self._owners = (model, data, controller)  # the raw addresses' owners stay alive
+        self._watch = (warning, bad, data.sensordata, motor_force, data.ctrl)
+        self._owners = (model, data, controller, law)  # the raw addresses' owners stay alive
         self._no_ctrl = np.zeros((0, model.nu))
 
     def run(self, s0: int, s1: int, q_des, qd_des, qdd_des, sens, tau_buf, qvel_buf, q_buf,
             ctrl_rec: np.ndarray | None = None) -> int:
         """Steps ``s0 .. s1-1``; returns ``s1``, or the step whose state went bad."""
         return self._fn(
-            s0, s1, q_des, qd_des, qdd_des, sens, tau_buf, qvel_buf, q_buf,
-            self._no_ctrl if ctrl_rec is None else ctrl_rec, *self._fixed,
+            s0, s1, (q_des, qd_des, qdd_des),
+            (sens, tau_buf, qvel_buf, q_buf, self._no_ctrl if ctrl_rec is None else ctrl_rec),
+            self._mj, self._law, self._watch,
         )

@@ -44,6 +44,7 @@ class StrideRecorder:
         self.axis1 = np.array([AXIS_VECTORS[l.joints[0].axis] for l in robot.limbs])
         self._history = np.zeros((0, 6))  # momenta of the last steps of earlier strides
         self.capacity = 0
+        #: steps of this stride handed to the trial's step count / to the monitors
         self.written = 0
         self.checked = 0
 
@@ -57,6 +58,19 @@ class StrideRecorder:
             self.free = np.zeros((n_steps, self.n_limbs), dtype=bool)
         self.written = 0
         self.checked = 0
+
+    def advance(self, done: int) -> int:
+        """Mark the stride's first ``done`` steps as recorded; returns how many are new."""
+        new = done - self.written
+        self.written = done
+        return new
+
+    def take_unchecked(self, done: int) -> int:
+        """The first step the monitors have not seen yet; steps up to ``done`` count as
+        seen from now on."""
+        lo = self.checked
+        self.checked = done
+        return lo
 
     # -- views -------------------------------------------------------------------------
     def touch(self, lo: int, hi: int) -> np.ndarray:

@@ -4,34 +4,44 @@ Event-driven planning: when the executor finishes a stride it asks the planner f
 next one (the request propagates from the low level up through the coordination layer to
 the stride goal). Within a stride the joint targets come from the whole-body IK at the
 planning rate, interpolated with cubic splines to the 1 kHz computed-torque controller;
-grippers release at the start of sigma_1 and grasp at the start of sigma_5. After every
-re-grasp the limb's stance targets are re-solved against where its gripper actually is.
+grippers release at the start of sigma_1 and grasp at the start of sigma_5
+(:mod:`microgait.execution.grippers`). The swing limbs track their paths from the
+measured base pose, and after every re-grasp the stance limbs' targets are re-solved
+against where the base actually is (:mod:`microgait.execution.feedback`). Every 10 ms the
+monitors check the grasps, collisions and Eq. (1) (:mod:`microgait.execution.wrench_check`).
+
+:class:`TrialRunner` runs a trial whole (:meth:`~TrialRunner.run`) or stride by stride
+(:meth:`~TrialRunner.stride`, for environments that choose each stride's gait).
 """
 
 from __future__ import annotations
 
 import logging
-import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import mujoco
 import numpy as np
 from scipy.interpolate import CubicSpline
-from scipy.spatial.transform import Rotation
 
-from microgait import __version__
+from microgait.constants import TRAVERSAL_M
 from microgait.control.computed_torque import ComputedTorqueController, ControlGains
 from microgait.courses import generate_course
 from microgait.execution import kernel
 from microgait.execution.collisions import CollisionWatch
+from microgait.execution.feedback import SwingFeedback, rebase
+from microgait.execution.grippers import Event, GripperCycle, GripperEvent, stride_events
 from microgait.execution.kernel import StepLoop
 from microgait.execution.monitor import GraspMonitor, MonitorSettings, WrenchMonitor
 from microgait.execution.recorder import StrideRecorder
+from microgait.execution.result import Outcome, TrialResult, versions
 from microgait.execution.scene import Scene, build_scene
+from microgait.execution.series import SeriesBuilder, TrialSeries
+from microgait.execution.wrench_check import WrenchCheck
 from microgait.metrics import MetricAccumulator
+from microgait.outcome import FailureReason
 from microgait.planning.gait import GaitParams
 from microgait.planning.stride import (
     LimbContact,
@@ -42,114 +52,45 @@ from microgait.planning.stride import (
 )
 from microgait.robots.spec import RobotSpec
 
+__all__ = [
+    "CHUNK_STEPS", "SIM_BUDGET_FACTOR", "TrialOptions", "TrialResult", "TrialRunner",
+    "run_trial", "run_trial_job", "versions",
+]
+
+#: Steps per monitoring chunk: monitors, callbacks and budgets run once per chunk.
+CHUNK_STEPS = 10
+#: The default simulated-time budget, as a multiple of the trial's planned need.
+SIM_BUDGET_FACTOR = 4.0
+
+
+def install_mujoco_warning_hook() -> None:
+    """Send MuJoCo's warnings to Python logging (not to stdout or MUJOCO_LOG.TXT in the
+    working directory); the trial detects bad states through ``data.warning`` itself.
+    Installed when a :class:`TrialRunner` is created (the hook is process-wide)."""
+    mujoco.set_mju_user_warning(_mujoco_warning)
+
 
 def _mujoco_warning(message: str) -> None:
-    """MuJoCo's warnings go to Python logging (not to stdout or MUJOCO_LOG.TXT in the
-    working directory); the trial detects bad states through data.warning itself."""
     logging.getLogger("microgait.mujoco").debug("MuJoCo: %s", message.strip())
 
 
-mujoco.set_mju_user_warning(_mujoco_warning)
-
-#: Distance the base must advance along x for success [m].
-TRAVERSAL_M = 10.0
-#: Duration over which a re-solved stance target blends in after a re-grasp [s].
-REGRASP_BLEND_S = 0.2
-#: Shortest time over which a measured base offset is blended back to the plan [s].
-REBASE_MIN_S = 0.5
-#: Rate of the swing limbs' world-frame feedback (IK against the measured base pose) [steps].
-SWING_FEEDBACK_EVERY = 50
-#: Rate of that feedback in the normal approach and the grasp stage [steps].
-SWING_FEEDBACK_FINE = 10
-#: How far a gripper that has not touched yet keeps moving into the rail in sigma_5 [m].
-GRASP_SEARCH_M = 0.015
-#: Low-pass gain of that feedback per update (time constant ~ every / gain ms).
-SWING_FEEDBACK_GAIN = 0.5
-#: Steps per monitoring chunk: monitors, callbacks and budgets run once per chunk.
-CHUNK_STEPS = 10
-
-def versions() -> dict[str, str]:
-    """Versions stored with every result."""
-    return {"microgait": __version__, "mujoco": mujoco.__version__, "numpy": np.__version__}
-
-
-@dataclass
-class TrialResult:
-    """Outcome of one trial (``to_dict`` is the JSON of ``microgait trial --json``)."""
-
-    robot: str
-    condition: str
-    course_seed: int
-    success: bool
-    failure_reason: str | None
-    failure_detail: str | None
-    distance_m: float
-    traversal_time_s: float
-    strides: int
-    sim_steps: int
-    wall_time_s: float
-    params: dict[str, Any]
-    metrics: dict[str, Any]
-    min_wrench_margin_n: float = float("nan")
-    wrench_threshold_n: float = float("nan")
-    time_outside_set_s: float = 0.0
-    modifications: list[dict[str, Any]] = field(default_factory=list)
-    nominal_failure: str | None = None
-    versions: dict[str, str] = field(default_factory=versions)
-
-    def summary(self) -> str:
-        """A readable multi-line summary."""
-        status = "success" if self.success else f"FAILED ({self.failure_reason})"
-        lines = [
-            f"{self.robot} / {self.condition} / course {self.course_seed}: {status}",
-            f"  distance {self.distance_m:.2f} m in {self.traversal_time_s:.1f} s simulated, "
-            f"{self.strides} strides, {self.sim_steps} steps, {self.wall_time_s:.1f} s wall",
-        ]
-        if self.failure_detail:
-            lines.append(f"  reason: {self.failure_detail}")
-        for key, value in self.metrics.items():
-            if isinstance(value, float) and math.isfinite(value):
-                lines.append(f"  {key:<20} {value:12.4g}")
-        return "\n".join(lines)
-
-    def to_dict(self) -> dict[str, Any]:
-        def clean(value: Any) -> Any:
-            if isinstance(value, float) and not math.isfinite(value):
-                return None
-            return value
-
-        return {
-            "robot": self.robot,
-            "condition": self.condition,
-            "course_seed": self.course_seed,
-            "success": self.success,
-            "failure_reason": self.failure_reason,
-            "failure_detail": self.failure_detail,
-            "distance_m": clean(float(self.distance_m)),
-            "traversal_time_s": clean(float(self.traversal_time_s)),
-            "strides": self.strides,
-            "sim_steps": self.sim_steps,
-            "wall_time_s": clean(float(self.wall_time_s)),
-            "min_wrench_margin_n": clean(self.min_wrench_margin_n),
-            "wrench_threshold_n": clean(self.wrench_threshold_n),
-            "time_outside_set_s": clean(float(self.time_outside_set_s)),
-            "modifications": list(self.modifications),
-            "nominal_failure": self.nominal_failure,
-            "params": self.params,
-            "versions": self.versions,
-            "metrics": {k: clean(v) for k, v in self.metrics.items()},
-        }
-
-
 class _TrialEnd(Exception):
-    def __init__(self, reason: str | None, detail: str | None = None) -> None:
+    """A failure that ends the trial."""
+
+    def __init__(self, reason: FailureReason, detail: str) -> None:
         self.reason = reason
         self.detail = detail
 
 
+class _Traversed(Exception):
+    """The base reached the traversal distance (mid-stride)."""
+
+
 def _bad_state(data: mujoco.MjData) -> _TrialEnd:
     """The end of a trial whose step raised one of MuJoCo's bad-state counters."""
-    return _TrialEnd("diverged", f"non-finite or huge state or control at t={data.time:.3f} s")
+    return _TrialEnd(
+        FailureReason.DIVERGED, f"non-finite or huge state or control at t={data.time:.3f} s"
+    )
 
 
 @dataclass
@@ -158,14 +99,21 @@ class TrialOptions:
 
     Attributes:
         wall_time_budget_s: wall-clock budget [s] (None: unlimited); past it -> timeout.
-        sim_time_budget_s: simulated-time budget [s] (None: 4x the planned need, set at start).
-        max_strides: stop after this many strides (None: until the traversal is done).
+        sim_time_budget_s: simulated-time budget [s]; past it -> timeout. None: set after
+            the first stride is planned to SIM_BUDGET_FACTOR (4) times the trial's planned
+            need (the first stride's duration times the strides the traversal needs at
+            its advance, or times ``max_strides``).
+        max_strides: stop after this many strides (None: until the traversal is done);
+            such a run ends as ``completed_strides``, not as a traversal.
         traversal_m: distance the base must advance for success [m].
         progress: called with (distance_m, stride, sim_time_s) about 10 times per second.
         frame_callback: called with (model, data) at ``frame_rate_hz`` (video, viewer).
-        record_every: keep a time series every N steps for plots (0: none).
+        record_every: keep a time series every N steps (0: none); see
+            :mod:`microgait.execution.series`.
         ctrl_log: a list that receives a copy of ``data.ctrl`` after every step (for the
             replay benchmark; None: nothing is logged).
+        compiled_loop: run the 1 kHz loop compiled (numba) where it loads; False: the
+            Python loop.
     """
 
     wall_time_budget_s: float | None = None
@@ -177,12 +125,16 @@ class TrialOptions:
     frame_rate_hz: float = 30.0
     record_every: int = 0
     ctrl_log: list | None = None
-    #: run the 1 kHz loop compiled (numba) where it loads; False: the Python loop
     compiled_loop: bool = True
 
 
 class TrialRunner:
-    """Executes one trial (see :func:`run_trial`)."""
+    """Executes one trial (see :func:`run_trial`).
+
+    Use :meth:`run` for the whole trial, or :meth:`stride` once per stride (each call
+    plans the next stride, with an optional planner of other gait decisions, and executes
+    it) and :meth:`result` at the end.
+    """
 
     def __init__(
         self,
@@ -193,6 +145,7 @@ class TrialRunner:
         options: TrialOptions | None = None,
         scene: Scene | None = None,
     ) -> None:
+        install_mujoco_warning_hook()
         self.robot = robot
         self.course_seed = course_seed
         self.gait = gait
@@ -207,31 +160,38 @@ class TrialRunner:
         self.data = self.scene.new_data()
         self.index = self.scene.index
         self.dt = float(self.model.opt.timestep)
+        self.limb_names = robot.limb_names
         self.controller = ComputedTorqueController(
             self.model, self.index, robot, ControlGains(gait.kp_per_s2, gait.kd_per_s)
         )
         self.planner = StridePlanner(robot, self.course, gait)
         self.metrics = MetricAccumulator(self.dt, robot.total_mass_kg)
-        g = robot.gripper
-        self.grasp_monitor = GraspMonitor(len(robot.limbs), g.sphere_radius_m)
+        self.grasp_monitor = GraspMonitor(len(robot.limbs), robot.gripper.sphere_radius_m)
         self.wrench_monitor = WrenchMonitor(robot, MonitorSettings.of(gait))
-        self.time_outside_s = 0.0
+        self.wrench_check = WrenchCheck(self.wrench_monitor, self.limb_names, CHUNK_STEPS * self.dt)
         self.modifications: list[dict[str, Any]] = []
         self.nominal_failure: str | None = None
         # per limb: the anchors its gripper may touch this stride (held, targeted)
         self._stride_anchors: list[tuple[Any, Any]] = []
         self.recorder = StrideRecorder(self.model, self.index, robot, gait.monitor_window_s)
         self.collisions = CollisionWatch(self.model, robot, self.course)
+        self.grippers = GripperCycle(len(robot.limbs))
         self.steps = 0
         self.strides = 0
-        self.min_margin = float("inf")
-        self.series: list[tuple] = []
+        self._series = SeriesBuilder(self.limb_names)
+        self._built_series: TrialSeries | None = None
         self.x_start = float(self.data.qpos[0])
-        self.stance_mask = np.ones(len(robot.limbs), dtype=bool)
-        self.swinging_free = np.zeros(len(robot.limbs), dtype=bool)
         self.correction = np.zeros(6 * len(robot.limbs))
+        self.feedback = SwingFeedback(self.limb_names, self.planner.iks, self.dt, self.correction)
         self._q_cmd = np.zeros(6 * len(robot.limbs))
-        self._feedback: dict[int, tuple] = {}
+        self._sim_budget = self.options.sim_time_budget_s
+        # where the trial stands: None until it ends; then its reason (None: no failure)
+        self._ended = False
+        self._reason: FailureReason | None = None
+        self._detail: str | None = None
+        self._traversal_time: float | None = None
+        self._wall0: float | None = None
+        self._stance: StanceState | None = None
         # the compiled 1 kHz loop where it loads (bitwise the same as the Python loop)
         self._loop = (
             StepLoop(self.model, self.data, self.controller,
@@ -239,7 +199,39 @@ class TrialRunner:
             if self.options.compiled_loop and kernel.available() else None
         )
 
-    # -- helpers -----------------------------------------------------------------------
+    # -- state -------------------------------------------------------------------------
+    @property
+    def stance_mask(self) -> np.ndarray:
+        """(n_limbs,) bool, which limbs hold a grasp now."""
+        return self.grippers.stance
+
+    @property
+    def min_margin(self) -> float:
+        return self.wrench_check.min_margin
+
+    @property
+    def time_outside_s(self) -> float:
+        return self.wrench_check.time_outside_s
+
+    @property
+    def series(self) -> TrialSeries:
+        """The recorded time series (empty unless ``record_every``)."""
+        if self._built_series is None or self._built_series.n_samples != len(self._series):
+            self._built_series = self._series.build()
+        return self._built_series
+
+    @property
+    def ended(self) -> bool:
+        """Whether the trial is over (traversed, failed, or its strides are done)."""
+        return self._ended
+
+    @property
+    def stance(self) -> StanceState:
+        """Where the next stride starts."""
+        if self._stance is None:
+            self._stance = self._initial_stance()
+        return self._stance
+
     def _measured_contact(self, k: int, anchor) -> LimbContact:
         site = self.index.ee_site[k]
         return LimbContact(
@@ -264,101 +256,134 @@ class TrialRunner:
     def _distance(self) -> float:
         return float(self.data.qpos[0]) - self.x_start
 
-    # -- main loop ---------------------------------------------------------------------
+    def _touching(self) -> np.ndarray:
+        return self.data.sensordata[self.index.touch_adr] > 0.0
+
+    # -- trial -------------------------------------------------------------------------
     def run(self) -> TrialResult:
-        wall0 = time.perf_counter()
-        reason: str | None = None
-        detail: str | None = None
-        traversal_time: float | None = None
-        stance = self._initial_stance()
+        """Run the whole trial and return its result."""
+        while self.stride():
+            pass
+        return self.result()
+
+    def stride(self, planner: StridePlanner | None = None) -> bool:
+        """Plan the next stride and execute it; returns whether the trial goes on.
+
+        Args:
+            planner: plans this stride (default: the trial's own, with its gait); a
+                planner of the same robot and course with other gait decisions lets an
+                environment choose each stride's swing order, overlap or speed.
+        """
+        if self._ended:
+            return False
+        if self._wall0 is None:
+            self._wall0 = time.perf_counter()
+        opts = self.options
+        if opts.max_strides is not None and self.strides >= opts.max_strides:
+            self._end(None, None, traversal_time=self.data.time)
+            return False
+        budget = opts.wall_time_budget_s
         try:
-            while True:
-                if (
-                    self.options.max_strides is not None
-                    and self.strides >= self.options.max_strides
-                ):
-                    break
-                budget = self.options.wall_time_budget_s
-                try:
-                    plan = self.planner.plan(stance, wall0 + budget if budget is not None else None)
-                except PlanningFailure as failure:
-                    raise _TrialEnd(failure.reason, failure.detail) from None
-                if plan.modifications:
-                    self.modifications += [
-                        m.at_stride(self.strides).to_dict() for m in plan.modifications
-                    ]
-                    if self.nominal_failure is None:
-                        self.nominal_failure = plan.nominal_failure
-                stance = self._execute(plan, stance, wall0)
-                self.strides += 1
-                if self._distance() >= self.options.traversal_m:
-                    break
-            if self._distance() >= self.options.traversal_m or self.options.max_strides is not None:
-                traversal_time = self.data.time
+            try:
+                plan = (planner or self.planner).plan(
+                    self.stance, self._wall0 + budget if budget is not None else None
+                )
+            except PlanningFailure as failure:
+                raise _TrialEnd(FailureReason(failure.reason), failure.detail) from None
+            if plan.modifications:
+                self.modifications += [
+                    m.at_stride(self.strides).to_dict() for m in plan.modifications
+                ]
+                if self.nominal_failure is None:
+                    self.nominal_failure = plan.nominal_failure
+            if self._sim_budget is None:
+                self._sim_budget = SIM_BUDGET_FACTOR * self._planned_need(plan)
+            self._stance = self._execute(plan, self.stance)
+            self.strides += 1
         except _TrialEnd as end:
-            reason, detail = end.reason, end.detail
-            if reason is None:  # reached 10 m mid-stride
-                traversal_time = self.data.time
-        success = reason is None and (
-            self._distance() >= self.options.traversal_m or self.options.max_strides is not None
-        )
+            self._end(end.reason, end.detail)
+            return False
+        except _Traversed:
+            self._end(None, None, traversal_time=self.data.time)
+            return False
+        if self._distance() >= opts.traversal_m:
+            self._end(None, None, traversal_time=self.data.time)
+            return False
+        return True
+
+    def _planned_need(self, plan: StridePlan) -> float:
+        """The simulated time the trial plans to need [s], from its first stride."""
+        if self.options.max_strides is not None:
+            return plan.duration_s * self.options.max_strides
+        end = plan.base.sample(np.array([plan.duration_s])).positions[0]
+        advance = float(end[0] - self.stance.base_position[0])
+        if advance <= 1e-6:
+            return float("inf")
+        return plan.duration_s * float(np.ceil(self.options.traversal_m / advance))
+
+    def _end(self, reason: FailureReason | None, detail: str | None,
+             traversal_time: float | None = None) -> None:
+        self._ended = True
+        self._reason, self._detail = reason, detail
+        self._traversal_time = traversal_time
+
+    def result(self) -> TrialResult:
+        """The trial's result (after :meth:`run`, or once :meth:`stride` returned False;
+        before that, the result so far)."""
+        traversed = self._reason is None and self._distance() >= self.options.traversal_m
+        if traversed:
+            outcome = Outcome.TRAVERSED
+        elif self._reason is None and self._ended:
+            outcome = Outcome.COMPLETED_STRIDES
+        else:
+            outcome = Outcome.FAILED
+        wall0 = self._wall0 if self._wall0 is not None else time.perf_counter()
         return TrialResult(
             robot=self.robot.name,
             condition=self.condition,
             course_seed=self.course_seed,
-            success=success,
-            failure_reason=reason,
-            failure_detail=detail,
+            success=traversed,
+            failure_reason=None if self._reason is None else self._reason.value,
+            failure_detail=self._detail,
             distance_m=self._distance(),
             traversal_time_s=float(self.data.time),
             strides=self.strides,
             sim_steps=self.steps,
             wall_time_s=time.perf_counter() - wall0,
             params=self.gait.to_dict(),
-            metrics=self.metrics.result(traversal_time if success else None),
+            metrics=self.metrics.result(self._traversal_time if traversed else None),
             min_wrench_margin_n=self.min_margin,
             wrench_threshold_n=self.wrench_monitor.threshold,
             time_outside_set_s=self.time_outside_s,
             modifications=self.modifications,
             nominal_failure=self.nominal_failure,
+            outcome=outcome.value,
+            series=self.series if self.options.record_every else None,
         )
 
+    # -- one stride --------------------------------------------------------------------
     def _spline(self, plan: StridePlan, n_steps: int):
         t = np.arange(n_steps) * self.dt
         spline = CubicSpline(plan.times, plan.q, axis=0, bc_type="clamped")
         return spline(t), spline(t, 1), spline(t, 2)
 
-    def _events(self, plan: StridePlan, n_steps: int) -> list[tuple[int, int, int]]:
-        """(step, kind, limb) of the gripper events: 0 release (adhesion off), 1 gripper
-        free (sigma_2 starts), 2 grasp (adhesion on, sigma_5), 3 grasp done."""
-        events: list[tuple[int, int, int]] = []
-        for k, name in enumerate(self.robot.limb_names):
-            st = plan.schedule.swing_window(name)[0] + plan.swings[name].stage_times
-            events += [
-                (int(round(st[0] / self.dt)), 0, k),
-                (int(round(st[1] / self.dt)), 1, k),
-                (int(round(st[4] / self.dt)), 2, k),
-                (min(int(round(st[5] / self.dt)), n_steps - 1), 3, k),
-            ]
-        return sorted(events)
-
-    def _execute(self, plan: StridePlan, stance: StanceState, wall0: float) -> StanceState:
+    def _execute(self, plan: StridePlan, stance: StanceState) -> StanceState:
         """Run one stride at 1 kHz. Per step only the controller runs in Python; signals
         are copied into per-stride buffers, and monitors, metrics and callbacks work on
         chunks of CHUNK_STEPS steps."""
         model, data, idx, opts = self.model, self.data, self.index, self.options
         n_steps = int(round(plan.duration_s / self.dt)) + 1
         q_des, qd_des, qdd_des = self._spline(plan, n_steps)
-        events = self._events(plan, n_steps)
-        self._feedback, feedback_calls = self._feedback_schedule(plan, n_steps, events)
+        events = stride_events(plan, self.limb_names, self.dt, n_steps)
+        feedback_calls = self.feedback.schedule(plan, n_steps, events)
         feedback_steps = sorted(feedback_calls)
         fb = 0
         next_feedback = feedback_steps[0] if feedback_steps else n_steps
         contacts = dict(stance.contacts)
         self._stride_anchors = [
-            (contacts[name].anchor, plan.targets[name]) for name in self.robot.limb_names
+            (contacts[name].anchor, plan.targets[name]) for name in self.limb_names
         ]
-        for k, name in enumerate(self.robot.limb_names):
+        for k, name in enumerate(self.limb_names):
             self.collisions.allow(k, {contacts[name].anchor.id, plan.targets[name].id})
         for t0, t1, score in plan.configurations:
             self.metrics.add_configuration_score(score, t1 - t0)
@@ -373,7 +398,7 @@ class TrialRunner:
         step1, step2 = mujoco.mj_step1, mujoco.mj_step2
         correction, q_cmd = self.correction, self._q_cmd
         sens, tau_buf, qvel_buf, q_buf = rec.sens, rec.tau, rec.qvel, rec.q
-        rec.free[:n_steps] = self.swinging_free  # events update it from their step on
+        rec.free[:n_steps] = self.grippers.free  # events update it from their step on
         # views of MjData buffers (they never move): no per-step attribute lookups
         sensordata, motor_force = data.sensordata, data.actuator_force[idx.motor_slice]
         qvel_limb, qpos_limb = data.qvel[idx.dof_slice], data.qpos[idx.qpos_slice]
@@ -381,7 +406,7 @@ class TrialRunner:
         # MuJoCo counts bad states and controls; auto-reset is disabled, so any count ends
         # the trial as diverged at the step it happens (live views of data.warning)
         bad_qacc, bad_ctrl, bad_qvel, bad_qpos = (data.warning[w] for w in kernel.BAD_STATE_WARNINGS)
-        next_event = events[0][0] if events else n_steps
+        next_event = events[0].step if events else n_steps
         loop = self._loop
         if loop is not None:
             ctrl_rec = np.zeros((n_steps, model.nu)) if ctrl_log is not None else None
@@ -390,13 +415,15 @@ class TrialRunner:
             s = 0
             while s < n_steps:
                 if s >= next_event:
-                    while ev < len(events) and events[ev][0] <= s:
-                        _, kind, k = events[ev]
+                    while ev < len(events) and events[ev].step <= s:
+                        self._event(events[ev], plan, contacts, q_des, qd_des, qdd_des, s)
                         ev += 1
-                        self._event(kind, k, plan, contacts, q_des, qd_des, qdd_des, s)
-                    next_event = events[ev][0] if ev < len(events) else n_steps
+                    next_event = events[ev].step if ev < len(events) else n_steps
                 if s == next_feedback:
-                    self._swing_feedback(plan, q_des, s, feedback_calls[s])
+                    self.feedback.update(
+                        q_des, s, feedback_calls[s], data.xpos[idx.base_body],
+                        data.xmat[idx.base_body].reshape(3, 3), self._touching(),
+                    )
                     fb += 1
                     next_feedback = feedback_steps[fb] if fb < len(feedback_steps) else n_steps
                 # the steps up to the next event, feedback call or chunk end
@@ -427,268 +454,132 @@ class TrialRunner:
                             ctrl_log.append(data.ctrl.copy())
                     s = end
                 if done % CHUNK_STEPS == 0 or done == n_steps:
-                    self.steps += done - rec.written
-                    rec.written = done
-                    self._chunk(done, contacts, wall0, frame_every, progress_every)
+                    self.steps += rec.advance(done)
+                    self._chunk(done, contacts, frame_every, progress_every)
         finally:
-            self.steps += done - rec.written
-            rec.written = done
+            self.steps += rec.advance(done)
             rec.flush(self.metrics)
         end = plan.base.sample(np.array([plan.duration_s]))
         return StanceState(end.positions[0], end.rotations[0], contacts, q_des[-1].copy())
 
-    def _chunk(self, n_done: int, contacts, wall0: float, frame_every: int, progress_every: int) -> None:
+    def _chunk(self, n_done: int, contacts, frame_every: int, progress_every: int) -> None:
         """Monitors and bookkeeping for the steps recorded since the last chunk."""
         data, opts = self.data, self.options
         rec = self.recorder
-        lo = rec.checked
-        rec.checked = n_done
+        lo = rec.take_unchecked(n_done)
         # divergence: MuJoCo's auto-reset is disabled; a bad state ends the trial
         if not np.isfinite(data.qacc).all():
-            raise _TrialEnd("diverged", f"non-finite or huge acceleration at t={data.time:.3f} s")
-        if opts.record_every and self.steps % opts.record_every < CHUNK_STEPS:
-            wrench = rec.filtered_wrench(n_done - 1)
-            self.series.append(
-                (data.time, self._distance(), float(np.linalg.norm(data.qvel[0:3])),
-                 *(wrench if wrench is not None else np.full(6, np.nan)),
-                 self.wrench_monitor.last_margin, *self.stance_mask.astype(float))
+            raise _TrialEnd(
+                FailureReason.DIVERGED, f"non-finite or huge acceleration at t={data.time:.3f} s"
             )
+        if opts.record_every and self.steps % opts.record_every < CHUNK_STEPS:
+            self._sample(n_done)
         lost = self.grasp_monitor.update_block(
-            rec.touch(lo, n_done), rec.proximity(lo, n_done), self.stance_mask
+            rec.touch(lo, n_done), rec.proximity(lo, n_done), self.grippers.stance
         )
         if lost is not None:
-            name = self.robot.limb_names[lost]
-            raise _TrialEnd("grasp_lost", f"limb {name} detached at t={data.time:.3f} s")
+            name = self.limb_names[lost]
+            raise _TrialEnd(FailureReason.GRASP_LOST, f"limb {name} detached at t={data.time:.3f} s")
         if self.collisions.enabled:
             collision = self.collisions.check(data)
             if collision is not None:
-                raise _TrialEnd(collision.reason, collision.detail)
+                raise _TrialEnd(FailureReason(collision.reason), collision.detail)
         self._check_wrench(contacts, rec.filtered_wrench(n_done - 1, rec.monitor_window))
         if frame_every and self.steps % frame_every < CHUNK_STEPS:
             opts.frame_callback(self.model, data)
         if self.steps % progress_every < CHUNK_STEPS:
             if opts.progress:
                 opts.progress(self._distance(), self.strides, data.time)
-            wall_budget, sim_budget = opts.wall_time_budget_s, opts.sim_time_budget_s
-            if wall_budget is not None and time.perf_counter() - wall0 > wall_budget:
-                raise _TrialEnd("timeout", f"wall-time budget {wall_budget:g} s exceeded")
+            wall_budget, sim_budget = opts.wall_time_budget_s, self._sim_budget
+            if wall_budget is not None and time.perf_counter() - self._wall0 > wall_budget:
+                raise _TrialEnd(FailureReason.TIMEOUT, f"wall-time budget {wall_budget:g} s exceeded")
             if sim_budget is not None and data.time > sim_budget:
-                raise _TrialEnd("timeout", f"simulated-time budget {sim_budget:g} s exceeded")
+                raise _TrialEnd(
+                    FailureReason.TIMEOUT, f"simulated-time budget {sim_budget:g} s exceeded"
+                )
         if self._distance() >= self.options.traversal_m:
-            raise _TrialEnd(None)
+            raise _Traversed
 
-    def _event(self, kind, k, plan, contacts, q_des, qd_des, qdd_des, s) -> None:
+    def _sample(self, n_done: int) -> None:
+        """One sample of the time series (see :data:`microgait.execution.series.SIGNALS`)."""
+        data, idx, rec = self.data, self.index, self.recorder
+        wrench = rec.filtered_wrench(n_done - 1)
+        self._series.append(
+            time=data.time,
+            stride=self.strides,
+            distance=self._distance(),
+            speed=float(np.linalg.norm(data.qvel[0:3])),
+            base_position=data.qpos[0:3],
+            base_quaternion=data.qpos[3:7],
+            base_linear_velocity=data.qvel[0:3],
+            base_angular_velocity=data.qvel[3:6],
+            joint_position=data.qpos[idx.qpos_slice],
+            joint_velocity=data.qvel[idx.dof_slice],
+            joint_torque=data.actuator_force[idx.motor_slice],
+            holding=self.grippers.stance,
+            adhesion=data.ctrl[idx.adhesion],
+            touch=data.sensordata[idx.touch_adr],
+            wholebody_wrench=wrench if wrench is not None else np.full(6, np.nan),
+            swing_wrench=rec.swing_wrench(n_done - 1, n_done)[0],
+            margin=self.wrench_monitor.last_margin,
+        )
+
+    def _event(self, event: Event, plan: StridePlan, contacts, q_des, qd_des, qdd_des,
+               s: int) -> None:
+        """Act on one gripper event (see :mod:`microgait.execution.grippers`)."""
         data, idx = self.data, self.index
-        name = self.robot.limb_names[k]
-        if kind == 0:
+        kind, k = event.kind, event.limb
+        name = self.limb_names[k]
+        if kind is GripperEvent.RELEASE:
             data.ctrl[idx.adhesion[k]] = 0.0
-            self.stance_mask[k] = False
-        elif kind == 1:
-            self.swinging_free[k] = True
+        elif kind is GripperEvent.FREE:
             self.recorder.free[s:, k] = True
-        elif kind == 2:
+        elif kind is GripperEvent.GRASP:
             data.ctrl[idx.adhesion[k]] = 1.0
-            self.swinging_free[k] = False
             self.recorder.free[s:, k] = False
         else:
             if data.sensordata[idx.touch_adr[k]] <= 0.0:
                 raise _TrialEnd(
-                    "grasp_lost",
+                    FailureReason.GRASP_LOST,
                     f"limb {name} missed its re-grasp of anchor {plan.targets[name].id}",
                 )
             contacts[name] = self._measured_contact(k, plan.targets[name])
             self.collisions.allow(k, {plan.targets[name].id})
-            self.stance_mask[k] = True
-            cols = slice(6 * k, 6 * k + 6)
-            q_des[s:, cols] += self.correction[cols]  # bake the swing feedback in
-            self.correction[cols] = 0.0
-            self._rebase(plan, contacts, q_des, qd_des, qdd_des, s)
-
-    def _feedback_schedule(
-        self, plan: StridePlan, n_steps: int, events: list[tuple[int, int, int]]
-    ) -> tuple[dict[int, tuple], dict[int, list[int]]]:
-        """When each swinging limb's feedback runs in this stride, and its planned pose.
-
-        A limb is in swing from its release event to its grasp-done event; in that window
-        its feedback runs every SWING_FEEDBACK_FINE steps in the approach and the grasp
-        and every SWING_FEEDBACK_EVERY steps before. The planned swing time, stage, gripper
-        position and rotation at every SWING_FEEDBACK_FINE-th step are sampled once per
-        stride, in one vectorized call per limb.
-
-        Returns:
-            per limb index (swing time, stage, position, rotation) arrays indexed by
-            ``step // SWING_FEEDBACK_FINE``, and per feedback step the limbs that run.
-        """
-        steps = np.arange(0, n_steps, SWING_FEEDBACK_FINE)
-        window = {(kind, k): step for step, kind, k in events}
-        samples: dict[int, tuple] = {}
-        calls: dict[int, list[int]] = {}
-        for k, name in enumerate(self.robot.limb_names):
-            swing = plan.swings.get(name)
-            if swing is None or (0, k) not in window:
-                continue
-            local_t = steps * self.dt - plan.schedule.swing_window(name)[0]
-            stages = swing.stage_at(local_t)
-            sample = swing.sample(local_t)
-            samples[k] = (local_t, stages, sample.positions, sample.rotations)
-            in_swing = (steps >= window[(0, k)]) & (steps < window[(3, k)])
-            due = in_swing & ((stages >= 4) | (steps % SWING_FEEDBACK_EVERY == 0))
-            for step in steps[due]:
-                calls.setdefault(int(step), []).append(k)
-        return samples, calls
-
-    def _swing_feedback(self, plan: StridePlan, q_des: np.ndarray, s: int, limbs: list[int]) -> None:
-        """Track the planned world-frame gripper path from the measured base pose.
-
-        The base is not actuated: its pose drifts from the plan (by centimetres in long
-        two-contact phases). The swing limbs re-solve their IK against the measured base
-        pose (the relative anchor pose a perception module would provide) and the low-passed
-        difference is added to their planned joint targets: every SWING_FEEDBACK_EVERY steps
-        in the transit, every SWING_FEEDBACK_FINE steps at full gain in the approach and the
-        grasp. During the grasp stage a gripper that does not touch yet keeps moving along
-        the contact normal into the rail (a guarded approach, up to GRASP_SEARCH_M).
-        """
-        data, idx = self.data, self.index
-        base_R = data.xmat[idx.base_body].reshape(3, 3)
-        base_p = data.xpos[idx.base_body]
-        i = s // SWING_FEEDBACK_FINE
-        for k in limbs:
-            name = self.robot.limb_names[k]
-            times, stages, positions, rotations = self._feedback[k]
-            local_t, stage = times[i], int(stages[i])
-            fine = stage >= 4
-            target, rotation = positions[i], rotations[i]
-            if stage == 5 and data.sensordata[idx.touch_adr[k]] <= 0.0:
-                st = plan.swings[name].stage_times
-                depth = GRASP_SEARCH_M * min(1.0, (local_t - st[4]) / max(st[5] - st[4], 1e-9))
-                target = target - rotation[:, 2] * depth
-            cols = slice(6 * k, 6 * k + 6)
-            q_plan = q_des[s, cols]
-            q = self.planner.iks[name].solve_one(
-                base_R.T @ (target - base_p),
-                base_R.T @ rotation,
-                q_plan + self.correction[cols],
+        self.grippers.apply(kind, k)
+        if kind is GripperEvent.GRASP_DONE:
+            self.feedback.bake_in(q_des, s, k)
+            rebase(
+                plan, self.limb_names, self.planner.iks, contacts, self.grippers.stance,
+                data.xpos[idx.base_body], data.xmat[idx.base_body].reshape(3, 3),
+                q_des, qd_des, qdd_des, s, self.dt,
             )
-            if q is not None:
-                gain = 1.0 if fine else SWING_FEEDBACK_GAIN
-                self.correction[cols] += gain * ((q - q_plan) - self.correction[cols])
-
-    def _rebase(self, plan: StridePlan, contacts, q_des, qd_des, qdd_des, s) -> None:
-        """Re-solve every stance limb's remaining targets after a re-grasp.
-
-        The base is unactuated: while few limbs hold it (two-contact phases have no moment
-        capacity about their contact line) it drifts from the plan. After each grasp the
-        rest of the stride's base trajectory starts from the measured base pose and blends
-        back to the planned one by the end of the stride (quintic weight), and all stance
-        limbs are re-solved against it and their measured gripper poses. The new targets
-        are blended in over REGRASP_BLEND_S, so nothing jumps and the limbs stop fighting
-        each other over a base pose they cannot reach.
-        """
-        n_steps = len(q_des)
-        if s >= n_steps - 2:
-            return
-        data, idx = self.data, self.index
-        t = np.arange(s, n_steps) * self.dt
-        grid = np.unique(np.concatenate([[t[0]], plan.times[plan.times > t[0]], [t[-1]]]))
-        if len(grid) < 3:
-            return
-        planned = plan.base.sample(grid)
-        p_err = data.xpos[idx.base_body] - planned.positions[0]
-        R_meas = data.xmat[idx.base_body].reshape(3, 3)
-        rot_err = Rotation.from_matrix(R_meas @ planned.rotations[0].T).as_rotvec()
-        xb = np.clip((t - t[0]) / REGRASP_BLEND_S, 0.0, 1.0)
-        wb = 1.0 - (10 * xb**3 - 15 * xb**4 + 6 * xb**5)
-        wbd = -(30 * xb**2 - 60 * xb**3 + 30 * xb**4) / REGRASP_BLEND_S
-        wbdd = -(60 * xb - 180 * xb**2 + 120 * xb**3) / REGRASP_BLEND_S**2
-        for k, name in enumerate(self.robot.limb_names):
-            if not self.stance_mask[k]:
-                continue
-            swing_start = plan.schedule.swing_window(name)[0]
-            # limbs that swing later keep their plan from their swing on: the offset
-            # fades out by their swing start; the others follow it to the stride end
-            horizon = swing_start if swing_start > grid[0] else grid[-1]
-            n_h = int(np.searchsorted(t, horizon, side="right"))
-            g = grid[grid <= horizon]
-            if len(g) < 3 or n_h < 2:
-                continue
-            span = max(g[-1] - g[0], REBASE_MIN_S)
-            x = np.clip((g - g[0]) / span, 0.0, 1.0)
-            w = 1.0 - (10 * x**3 - 15 * x**4 + 6 * x**5)
-            rows = slice(0, len(g))
-            p_b = planned.positions[rows] + w[:, None] * p_err
-            R_b = Rotation.from_rotvec(w[:, None] * rot_err).as_matrix() @ planned.rotations[rows]
-            contact = contacts[name]
-            cols = slice(6 * k, 6 * k + 6)
-            P = np.einsum("nji,nj->ni", R_b, contact.position - p_b)
-            R = np.einsum("nji,jk->nik", R_b, contact.rotation)
-            q_grid, ok, _ = self.planner.iks[name].solve_many(P, R, q_des[s, cols])
-            if not ok.all():
-                continue  # keep the planned targets; the monitor watches the grasp
-            if horizon < grid[-1]:  # end exactly on the planned targets at the swing start
-                q_grid[-1] = q_des[min(s + n_h - 1, n_steps - 1), cols]
-            spline = CubicSpline(g, q_grid, axis=0, bc_type="clamped")
-            th = t[:n_h]
-            new_q, new_qd, new_qdd = spline(th), spline(th, 1), spline(th, 2)
-            offset = q_des[s, cols] - new_q[0]
-            end = s + n_h
-            q_des[s:end, cols] = new_q + wb[:n_h, None] * offset
-            qd_des[s:end, cols] = new_qd + wbd[:n_h, None] * offset
-            qdd_des[s:end, cols] = new_qdd + wbdd[:n_h, None] * offset
-
-    def _stance_key(self) -> tuple[tuple[str, bool], ...]:
-        """The touching grippers and whether each is engaged: a stance limb always (its
-        grasp monitor watches the touch), a swinging one while its touch sensor reads a
-        force, engaged when its adhesion is on."""
-        data, idx = self.data, self.index
-        key = []
-        for k, name in enumerate(self.robot.limb_names):
-            if self.stance_mask[k]:
-                key.append((name, True))
-            elif data.sensordata[idx.touch_adr[k]] > 0.0:
-                key.append((name, bool(data.ctrl[idx.adhesion[k]] > 0.0)))
-        return tuple(key)
-
-    def _stance_contacts(self, key, contacts) -> dict[str, tuple[np.ndarray, np.ndarray, bool]]:
-        """Gripper centre, anchor normal and engagement of every limb in ``key``."""
-        out = {}
-        for name, engaged in key:
-            k = self.robot.limb_names.index(name)
-            if self.stance_mask[k]:
-                c = contacts[name]
-                out[name] = (c.position, c.anchor.normal, True)
-                continue
-            centre = self.data.site_xpos[self.index.ee_site[k]].copy()
-            anchors = self._stride_anchors[k] if self._stride_anchors else (contacts[name].anchor,)
-            anchor = min(anchors, key=lambda a: float(np.linalg.norm(a.position - centre)))
-            out[name] = (centre, anchor.normal, engaged)
-        return out
 
     def _check_wrench(self, contacts, wrench_world: np.ndarray | None) -> None:
         """Eq. (1) for the current stance, in the world frame about the robot COM."""
         if wrench_world is None:
             return
-        if not self.stance_mask.any():
-            raise _TrialEnd("grasp_lost", "no limb is holding")
-        data = self.data
-        com = data.subtree_com[self.index.base_body]
-        key = self._stance_key()
-        monitor = self.wrench_monitor
-        if not self.options.record_every:  # the time series records every exact margin
-            # the query is skipped where a bound proves it would change nothing: no new
-            # minimum, no failure, not outside the set (a 1e-6 N slack covers the
-            # rounding of the bound)
-            bound = monitor.lower_bound(key, com, wrench_world) - 1e-6
-            if bound >= self.min_margin and bound >= -monitor.threshold and bound >= 0.0:
-                return
-        if not monitor.current(key):
-            monitor.rebuild(key, self._stance_contacts(key, contacts), com)
-        margin = monitor.margin(com, wrench_world)
-        self.min_margin = min(self.min_margin, margin)
-        if margin < 0.0:
-            self.time_outside_s += CHUNK_STEPS * self.dt
-        if monitor.infeasible(margin):
+        if not self.grippers.stance.any():
+            raise _TrialEnd(FailureReason.GRASP_LOST, "no limb is holding")
+        data, idx = self.data, self.index
+        key = WrenchCheck.stance_key(
+            self.limb_names, self.grippers.stance, self._touching(),
+            data.ctrl[idx.adhesion] > 0.0,
+        )
+        check = self.wrench_check
+        residual = check.check(
+            key,
+            lambda key: check.stance_contacts(
+                key, self.grippers.stance, contacts, data.site_xpos[idx.ee_site],
+                self._stride_anchors,
+            ),
+            data.subtree_com[idx.base_body],
+            wrench_world,
+            exact=bool(self.options.record_every),
+        )
+        if residual is not None:
             raise _TrialEnd(
-                "wrench_infeasible", f"wrench residual {-margin:.1f} N at t={data.time:.3f} s"
+                FailureReason.WRENCH_INFEASIBLE,
+                f"wrench residual {residual:.1f} N at t={data.time:.3f} s",
             )
 
 

@@ -8,7 +8,8 @@ a. the whole-body motion-induced wrench (force and torque magnitudes, world fram
 b. a Hildebrand strip: one row per limb, filled while the limb holds a grasp;
 c. the base speed, with the distance travelled on a second axis.
 
-The data are ``TrialRunner.series`` (recorded every ``record_every`` steps). matplotlib is
+The data are ``TrialRunner.series``, a :class:`~microgait.execution.series.TrialSeries`
+(recorded every ``record_every`` steps). matplotlib is
 imported inside :func:`plot_trial` only, through its object API and the Agg canvas.
 """
 
@@ -21,14 +22,6 @@ import numpy as np
 
 from microgait.errors import ConfigError
 from microgait.metrics.accumulators import WB_FILTER_WINDOW_S
-
-# Columns of a ``TrialRunner.series`` row, as the trial loop appends them.
-COL_TIME = 0  # simulated time [s]
-COL_DISTANCE = 1  # base advance along x [m]
-COL_SPEED = 2  # base linear speed [m/s]
-COL_WRENCH = slice(3, 9)  # whole-body wrench, world frame: force [N], torque about COM [N m]
-COL_MARGIN = 9  # fast margin of the feasible wrench set [N] (NaN before the first check)
-COL_STANCE = 10  # first of the per-limb stance flags (1: holding a grasp)
 
 #: Rows at most this far past the 0.1 s window still precede the first filtered sample [s].
 WINDOW_TOLERANCE_S = 1e-6
@@ -103,23 +96,20 @@ def plot_trial(runner: Any, result: Any, path: str | Path) -> Path:
     from matplotlib.figure import Figure
 
     limbs = tuple(runner.robot.limb_names)
-    if not runner.series:
+    series = runner.series
+    if series.n_samples == 0:
         raise ConfigError(
             "--plot", f"no time series was recorded (the trial ran {result.sim_steps} steps)"
         )
-    series = np.asarray(runner.series, dtype=float)
-    if series.ndim != 2 or series.shape[1] != COL_STANCE + len(limbs):
-        raise ValueError(
-            f"series rows have {series.shape[-1]} columns, expected {COL_STANCE + len(limbs)}"
-            f" for {len(limbs)} limbs"
-        )
-    t = series[:, COL_TIME]
-    wrench = series[:, COL_WRENCH].copy()
+    if tuple(series.limb_names) != limbs:
+        raise ValueError(f"series limbs {series.limb_names} are not the robot's {list(limbs)}")
+    t = series["time"]
+    wrench = np.array(series["wholebody_wrench"], dtype=float)
     # no filtered wrench until the moving-average window has filled (zeros or NaN there)
     wrench[t <= WB_FILTER_WINDOW_S + WINDOW_TOLERANCE_S] = np.nan
     force = np.linalg.norm(wrench[:, :3], axis=1)
     torque = np.linalg.norm(wrench[:, 3:], axis=1)
-    margin = series[:, COL_MARGIN]
+    margin = series["margin"]
     threshold = float(runner.gait.wrench_residual_threshold_n)
 
     fig = Figure(figsize=FIGSIZE_IN, layout="constrained")
@@ -177,7 +167,7 @@ def plot_trial(runner: Any, result: Any, path: str | Path) -> Path:
     # (b) Hildebrand strip of the grasps
     row_height = 0.7
     for row in range(len(limbs)):
-        bars = stance_intervals(t, series[:, COL_STANCE + row])
+        bars = stance_intervals(t, series["holding"][:, row])
         y = len(limbs) - 1 - row
         ax_c.broken_barh(bars, (y - row_height / 2, row_height), facecolors=STANCE_COLOUR)
     ax_c.set_yticks(range(len(limbs)), list(reversed(limbs)))
@@ -186,12 +176,12 @@ def plot_trial(runner: Any, result: Any, path: str | Path) -> Path:
     ax_c.grid(axis="x", alpha=0.3)
 
     # (c) base speed and distance
-    ax_v.plot(t, series[:, COL_SPEED], color=SPEED_COLOUR, lw=1.0)
+    ax_v.plot(t, series["speed"], color=SPEED_COLOUR, lw=1.0)
     ax_v.set_ylabel("base speed [m/s]", color=SPEED_COLOUR)
     ax_v.tick_params(axis="y", colors=SPEED_COLOUR)
     ax_v.set_ylim(bottom=0.0)
     ax_d = ax_v.twinx()
-    ax_d.plot(t, series[:, COL_DISTANCE], color=DISTANCE_COLOUR, lw=1.0, ls=":")
+    ax_d.plot(t, series["distance"], color=DISTANCE_COLOUR, lw=1.0, ls=":")
     ax_d.set_ylabel("distance [m]", color=DISTANCE_COLOUR)
     ax_d.tick_params(axis="y", colors=DISTANCE_COLOUR)
     ax_v.set_title("(c) base speed (solid) and distance (dotted)", fontsize=9, loc="left")

@@ -22,6 +22,11 @@ from pydantic import (
     field_validator,
 )
 
+from microgait.constants import (
+    DEFAULT_KD_PER_S,
+    DEFAULT_KP_PER_S2,
+    DEFAULT_SINGULARITY_THRESHOLD,
+)
 from microgait.errors import ConfigError
 
 #: Slowest base or swing speed a gait may ask for [m/s]. The planner samples a stride at
@@ -55,6 +60,16 @@ MONITOR_TORQUE_DERATING = (0.2, 0.2, 0.3)
 MONITOR_THRESHOLD_N = 0.0
 #: The monitor's averaging window [s]: the calibration probe's load pulse (0.5 s hold).
 MONITOR_WINDOW_S = 0.5
+#: The compliant-sharing monitor set (``MonitorSettings.contact_model = "compliant"``,
+#: wrench/compliant_set.py), fitted on probe sets 1, 2, 6 and 7 (docs/wrench.md): an
+#: engaged gripper's effective friction [-], tipping and torsion moment capacities [N m]
+#: (its pull limit is the robot's 260 N), and the limbs' rotational over tangential
+#: [m^2] and normal over tangential [-] stiffness that share the load.
+MONITOR_FRICTION = 0.4
+MONITOR_TIPPING_MOMENT_NM = 50.0
+MONITOR_TORSION_MOMENT_NM = 10.0
+MONITOR_MOMENT_STIFFNESS_M2 = 0.05
+MONITOR_NORMAL_STIFFNESS_RATIO = 5.0
 
 # Numbers are strict: a bool or a string ("0.5") is a wrong type, not a number.
 PositiveFloat = Annotated[float, Strict(), Field(gt=0.0, allow_inf_nan=False)]
@@ -121,7 +136,7 @@ class GaitParams(BaseModel):
     """Depth into the rail at which the normal approach ends [m] (engages the adhesion)."""
     singularity_threshold: Annotated[
         float, Strict(), Field(gt=0.0, le=1.0, allow_inf_nan=False)
-    ] = 0.02
+    ] = DEFAULT_SINGULARITY_THRESHOLD
     """Inverse condition number below which a key-stage configuration is near-singular."""
     self_collision_margin_m: Annotated[
         float, Strict(), Field(ge=-0.2, le=0.5, allow_inf_nan=False)
@@ -143,11 +158,11 @@ class GaitParams(BaseModel):
     ] = 50.0
     """Rate of whole-body IK samples, interpolated to the 1 kHz controller [Hz]."""
     kp_per_s2: Annotated[float, Strict(), Field(gt=0.0, le=MAX_KP_PER_S2, allow_inf_nan=False)] = (
-        1.0e4
+        DEFAULT_KP_PER_S2
     )
     """Computed-torque proportional gain (inertia-scaled) [1/s^2]."""
     kd_per_s: Annotated[float, Strict(), Field(gt=0.0, le=MAX_KD_PER_S, allow_inf_nan=False)] = (
-        600.0
+        DEFAULT_KD_PER_S
     )
     """Computed-torque derivative gain (inertia-scaled) [1/s]."""
     monitor_contact_model: Literal["gripper", "point"] = "gripper"

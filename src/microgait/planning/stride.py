@@ -13,14 +13,14 @@ feasible plan is found or the candidates are exhausted.
 from __future__ import annotations
 
 import time
-from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from microgait.control.ik import LimbIK
 from microgait.courses.anchors import Anchor, Course
-from microgait.errors import MicrogaitError
+from microgait.outcome import FailureReason
 from microgait.planning.base_trajectory import BaseTrajectory, TrapezoidProfile
 from microgait.planning.collision import SelfCollisionChecker, point_box_distances
 from microgait.planning.coordination import (
@@ -33,22 +33,19 @@ from microgait.planning.gait import GaitParams
 from microgait.planning.order_score import OrderScorer
 from microgait.planning.repair import (
     Modification,
+    Order,
+    PlanIssue,
+    PlanningFailure,
     PlanProblem,
+    Targets,
     alternative_anchors,
+    modify_plan,
     order_name,
+    try_orders,
 )
 from microgait.planning.stride_goal import base_pose_from_contacts, grasp_frame
 from microgait.planning.swing import SwingPlan, plan_swing, swing_path_length, swing_path_points
 from microgait.robots.spec import RobotSpec
-
-
-class PlanningFailure(MicrogaitError):
-    """No feasible stride plan: ``reason`` is ``"planning"`` or ``"self_collision"``."""
-
-    def __init__(self, reason: str, detail: str) -> None:
-        self.reason = reason
-        self.detail = detail
-        super().__init__(f"{reason}: {detail}")
 
 
 @dataclass(frozen=True)
@@ -115,7 +112,7 @@ def select_targets(
         # an anchor another limb is holding is not a suitable target
         ahead = [a for a in course.side(limb.side) if a.pair > current.pair and a.id not in held]
         if not ahead:
-            raise PlanningFailure("planning", f"limb {limb.name}: no anchor ahead (end of course)")
+            raise PlanningFailure(FailureReason.PLANNING, f"limb {limb.name}: no anchor ahead (end of course)")
         goal_x = current.position[0] + stride_length_m
         targets[limb.name] = min(ahead, key=lambda a: abs(a.position[0] - goal_x))
     return targets
@@ -137,10 +134,6 @@ MAX_PLAN_SAMPLES = 20_000
 MAX_TRANSIT_LIFT_M = 0.35
 
 
-def _target_key(targets: dict[str, Anchor]) -> tuple[tuple[str, int], ...]:
-    return tuple(sorted((name, anchor.id) for name, anchor in targets.items()))
-
-
 def _valid_assignment(robot: RobotSpec, targets: dict[str, Anchor]) -> bool:
     """Limbs on one side keep their front-to-back order and never share an anchor."""
     for side in ("left", "right"):
@@ -151,6 +144,27 @@ def _valid_assignment(robot: RobotSpec, targets: dict[str, Anchor]) -> bool:
         if any(b <= a for a, b in zip(pairs, pairs[1:])):
             return False
     return True
+
+
+@dataclass(frozen=True)
+class TargetSetup:
+    """What every swing order of one target set shares (see ``_target_setup``).
+
+    Attributes:
+        targets: per limb, its target anchor.
+        poses: per limb, its gripper's target position and rotation (world).
+        lengths: per limb, its swing path length [m].
+        lifts: per limb, its rail-safe transit lift [m].
+        base_for: the base trajectory to the goal pose for a stride duration [s].
+        base_duration: the shortest base motion to the goal pose [s].
+    """
+
+    targets: Targets
+    poses: dict[str, tuple[np.ndarray, np.ndarray]]
+    lengths: dict[str, float]
+    lifts: dict[str, float]
+    base_for: Callable[[float], BaseTrajectory]
+    base_duration: float
 
 
 class StridePlanner:
@@ -181,8 +195,9 @@ class StridePlanner:
         """Plan the next stride from ``stance``, through the plan modification module.
 
         The nominal plan (nominal targets; for ``opt`` the best-scored order) is tried
-        first; the module (:mod:`microgait.planning.repair`) then tries the other orders
-        (``opt`` only) and, on key-stage failures, nearby anchors of the failing limbs.
+        first; the module (:func:`microgait.planning.repair.modify_plan`) then tries the
+        other orders (``opt`` only) and, on key-stage failures, nearby anchors of the
+        failing limbs.
 
         Args:
             stance: where the stride starts.
@@ -198,67 +213,50 @@ class StridePlanner:
         gait = self.gait
         nominal = select_targets(self.course, self.robot, stance.contacts, gait.stride_length_m)
         held = {c.anchor.id for c in stance.contacts.values()}
-        goal_x = {
-            n: float(stance.contacts[n].anchor.position[0]) + gait.stride_length_m
-            for n in self.limb_names
-        }
-        queue: list[tuple[dict[str, Anchor], list[Modification]]] = [(nominal, [])]
-        seen = {_target_key(nominal)}
-        problems: list[tuple[PlanProblem, str, str]] = []
-        nominal_failure: str | None = None
-        while queue:
-            targets, mods = queue.pop(0)
-            if not _valid_assignment(self.robot, targets):
-                ids = ", ".join(f"{n} {a.id}" for n, a in targets.items())
-                problems.append((
-                    PlanProblem.ASSIGNMENT, "",
-                    f"targets ({ids}): limbs of one side would share an anchor or swap "
-                    "their front-to-back order",
-                ))
-                continue
-            result = self._plan_targets(stance, targets, mods)
-            if isinstance(result, StridePlan):
-                result.nominal_failure = nominal_failure
-                return result
-            if nominal_failure is None and problems == []:
-                kind, limb, text = result[0]
-                nominal_failure = f"{kind.value}: {text}"
-            problems += result
-            # key-stage failures trigger target refinement of the failing limbs
-            for kind, limb, _ in result:
-                if not (kind.triggers_modification or gait.repair_triggers == "any"):
-                    continue
-                current = stance.contacts[limb].anchor
-                for anchor in alternative_anchors(
-                    self.course, self.robot, limb, current, targets[limb], goal_x[limb],
-                    gait.repair_radius_m, held,
-                ):
-                    changed = {**targets, limb: anchor}
-                    key = _target_key(changed)
-                    if key in seen:
-                        continue
-                    seen.add(key)
-                    mod = Modification(-1, limb, kind.value, targets[limb].id, anchor.id)
-                    queue.append((changed, [*mods, mod]))
-        kinds = Counter(kind.value for kind, _, _ in problems)
-        reason = "self_collision" if kinds and set(kinds) == {"self_collision"} else "planning"
-        tried = len(seen)
-        texts = "; ".join(text for _, _, text in problems[:3]) or "no candidate plan"
-        raise PlanningFailure(
-            reason,
-            f"no feasible stride after {tried} target set(s) "
-            f"({', '.join(f'{k} {v}' for k, v in kinds.items())}): {texts}",
+
+        def alternatives(limb: str, targets: Targets) -> list[Anchor]:
+            current = stance.contacts[limb].anchor
+            goal_x = float(current.position[0]) + gait.stride_length_m
+            return alternative_anchors(
+                self.course, self.robot, limb, current, targets[limb], goal_x,
+                gait.repair_radius_m, held,
+            )
+
+        return modify_plan(
+            nominal,
+            lambda targets, mods: self._plan_targets(stance, targets, mods),
+            alternatives,
+            lambda targets: _valid_assignment(self.robot, targets),
+            any_trigger=gait.repair_triggers == "any",
         )
 
     def _plan_targets(
-        self, stance: StanceState, targets: dict[str, Anchor], mods: list[Modification]
-    ) -> StridePlan | list[tuple[PlanProblem, str, str]]:
-        """The plan for one target set (over its candidate orders), or its problems.
+        self, stance: StanceState, targets: Targets, mods: list[Modification]
+    ) -> StridePlan | list[PlanIssue]:
+        """The plan for one target set over its candidate orders, or its problems."""
+        setup = self._target_setup(stance, targets)
+        if isinstance(setup, PlanIssue):
+            return [setup]
+        self.last_order_scores = None
+        if self.fixed_order is not None:
+            orders = [self.fixed_order]
+        else:
+            scores = self.scorer.scores(
+                self.orders, stance, targets, setup.poses, setup.lengths, setup.lifts,
+                setup.base_for, setup.base_duration,
+            )
+            self.last_order_scores = dict(zip(self.orders, scores))
+            ranked = sorted(range(len(self.orders)), key=lambda i: -scores[i])
+            orders = [self.orders[i] for i in ranked]
+        return try_orders(
+            orders, lambda order: self._plan_order(stance, setup, order), mods,
+            self._check_deadline,
+        )
 
-        Returns:
-            A feasible :class:`StridePlan` (its ``modifications`` = ``mods`` plus an order
-            change), or the problems (kind, limb, text) of every order tried.
-        """
+    def _target_setup(self, stance: StanceState, targets: Targets) -> TargetSetup | PlanIssue:
+        """What every order of one target set shares: the goal base pose, the gripper
+        target poses, the rail-safe lifts and the swing lengths; or the rail-clearance
+        problem of a limb whose swing cannot clear the handrails."""
         gait = self.gait
         points = np.array([targets[n].position for n in self.limb_names])
         sides = [l.side for l in self.robot.limbs]
@@ -267,7 +265,7 @@ class StridePlanner:
         base_duration = TrapezoidProfile.duration_for(
             distance, gait.max_base_speed_m_s, gait.base_blend_fraction
         )
-        target_poses: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        poses: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         lengths: dict[str, float] = {}
         lifts: dict[str, float] = {}
         for name in self.limb_names:
@@ -275,15 +273,15 @@ class StridePlanner:
             hip_goal = goal_p + goal_R @ self.hips[name]
             R_t = grasp_frame(gait.grasp_yaw, anchor, hip_goal, goal_R[:, 0], self.jaw_yaw_rad)
             p_t = anchor.position + anchor.normal * self.gripper_offset
-            target_poses[name] = (p_t, R_t)
+            poses[name] = (p_t, R_t)
             c = stance.contacts[name]
             lift, clearance = self._rail_safe_lift(c, anchor, p_t, R_t)
             if clearance < 0.0:
-                return [(
+                return PlanIssue(
                     PlanProblem.RAIL_CLEARANCE, name,
                     f"limb {name}: its swing to anchor {anchor.id} passes through a handrail "
                     f"({clearance * 1000:.0f} mm) even with the largest transit lift",
-                )]
+                )
             lifts[name] = lift
             lengths[name] = swing_path_length(
                 c.position, c.rotation, p_t, R_t, gait.swing_clearance_m, lift,
@@ -296,59 +294,31 @@ class StridePlanner:
                 gait.base_blend_fraction,
             )
 
-        score_args = (stance, targets, target_poses, lengths, lifts, base_for, base_duration)
-        self.last_order_scores = None
-        if self.fixed_order is not None:
-            orders = [self.fixed_order]
-        else:
-            scores = self.scorer.scores(self.orders, *score_args)
-            self.last_order_scores = dict(zip(self.orders, scores))
-            ranked = sorted(range(len(self.orders)), key=lambda i: -scores[i])
-            orders = [self.orders[i] for i in ranked]
-        problems: list[tuple[PlanProblem, str, str]] = []
-        for order in orders:
-            self._check_deadline()
-            plan_or_problem = self._plan_order(
-                stance, targets, order, lengths, lifts, target_poses, base_for, base_duration
-            )
-            if isinstance(plan_or_problem, StridePlan):
-                plan = plan_or_problem
-                plan.modifications = list(mods)
-                if order != orders[0]:
-                    kind, limb, _ = problems[0]
-                    plan.modifications.append(Modification(
-                        -1, limb, kind.value, from_order=order_name(orders[0]),
-                        to_order=order_name(order),
-                    ))
-                return plan
-            kind, limb, text = plan_or_problem
-            problems.append((kind, limb, f"order {order_name(order)}: {text}"))
-        return problems
+        return TargetSetup(targets, poses, lengths, lifts, base_for, base_duration)
 
-    def _plan_order(self, stance, targets, order, lengths, lifts, target_poses, base_for,
-                    base_duration) -> StridePlan | tuple[PlanProblem, str, str]:
+    def _plan_order(self, stance: StanceState, setup: TargetSetup, order: Order) -> StridePlan | PlanIssue:
         """The stride for one target set and one swing order, or its first problem."""
         gait = self.gait
-        schedule = build_schedule(order, lengths, gait, base_duration)
-        base = base_for(schedule.stride_duration_s)
+        schedule = build_schedule(order, setup.lengths, gait, setup.base_duration)
+        base = setup.base_for(schedule.stride_duration_s)
         swings = {}
         for name in self.limb_names:
             c = stance.contacts[name]
-            p_t, R_t = target_poses[name]
+            p_t, R_t = setup.poses[name]
             start, end = schedule.swing_window(name)
             swings[name] = plan_swing(
                 c.position, c.rotation, p_t, R_t,
                 clearance_m=gait.swing_clearance_m,
-                lift_m=lifts[name],
+                lift_m=setup.lifts[name],
                 preload_m=gait.approach_preload_m,
                 release_time_s=gait.release_time_s,
                 grasp_time_s=gait.grasp_time_s,
                 swing_duration_s=end - start,
             )
-        problem = self._key_stage_problem(stance, schedule, base, swings, target_poses)
+        problem = self._key_stage_problem(stance, schedule, base, swings, setup.poses)
         if problem is not None:
             return problem
-        times, q, problem = self._whole_body_ik(stance, schedule, base, swings, target_poses)
+        times, q, problem = self._whole_body_ik(stance, schedule, base, swings, setup.poses)
         if problem is not None:
             return problem
         problem = self._velocity_problem(times, q)
@@ -357,12 +327,12 @@ class StridePlanner:
         report = self.collision.check(q.reshape(len(times), len(self.limb_names), 6))
         if not report.ok:
             limb = str(report.worst_pair[0]).split(".")[0] if report.worst_pair else ""
-            return (
+            return PlanIssue(
                 PlanProblem.SELF_COLLISION, limb,
                 f"self-collision {report.worst_pair} ({report.min_clearance_m * 1000:.0f} mm)",
             )
-        score, configs = self.scorer.stride_score(schedule, stance, targets, base, swings)
-        return StridePlan(schedule, base, swings, targets, times, q, score, configs)
+        score, configs = self.scorer.stride_score(schedule, stance, setup.targets, base, swings)
+        return StridePlan(schedule, base, swings, setup.targets, times, q, score, configs)
 
     # -- handrail clearance -------------------------------------------------------------
     def _rail_safe_lift(self, contact: LimbContact, target: Anchor, p_t, R_t) -> tuple[float, float]:
@@ -408,7 +378,7 @@ class StridePlanner:
             )
         return lift, clearance
 
-    def _velocity_problem(self, times: np.ndarray, q: np.ndarray) -> tuple[PlanProblem, str, str] | None:
+    def _velocity_problem(self, times: np.ndarray, q: np.ndarray) -> PlanIssue | None:
         """The first planned joint speed beyond its limit (Table I), between planning
         samples; the plan is not retimed (the gait parameters fix its timing)."""
         if len(times) < 2:
@@ -419,7 +389,7 @@ class StridePlanner:
         if ratio[i, j] <= 1.0:
             return None
         limb = self.limb_names[j // 6]
-        return (
+        return PlanIssue(
             PlanProblem.VELOCITY_LIMIT, limb,
             f"limb {limb} joint {j % 6 + 1} at {speed[i, j]:.3g} rad/s exceeds its velocity "
             f"limit {self.velocity_limits[j]:.3g} rad/s at t={times[i]:.2f} s",
@@ -427,7 +397,7 @@ class StridePlanner:
 
     def _check_deadline(self) -> None:
         if self._deadline is not None and time.perf_counter() > self._deadline:
-            raise PlanningFailure("timeout", "wall-time budget exceeded while planning")
+            raise PlanningFailure(FailureReason.TIMEOUT, "wall-time budget exceeded while planning")
 
     # -- low level ---------------------------------------------------------------------
     def _limb_poses_world(self, name, times, stance, schedule, swings, target_poses):
@@ -498,11 +468,11 @@ class StridePlanner:
         )
         if failure is not None:
             i, limb, why = failure
-            return PlanProblem.IK_FAILURE, limb, f"limb {limb} {why} at t={times[i]:.2f} s"
+            return PlanIssue(PlanProblem.IK_FAILURE, limb, f"limb {limb} {why} at t={times[i]:.2f} s")
         for name, cond in conds.items():
             if (cond < self.gait.singularity_threshold).any():
                 i = int(np.argmin(cond))
-                return (
+                return PlanIssue(
                     PlanProblem.NEAR_SINGULAR, name,
                     f"limb {name} near-singular at t={times[i]:.2f} s (key stage)",
                 )
@@ -513,7 +483,7 @@ class StridePlanner:
         n = max(2, int(np.ceil(duration * self.gait.planning_rate_hz)) + 1)
         if n > MAX_PLAN_SAMPLES:
             raise PlanningFailure(
-                "planning",
+                FailureReason.PLANNING,
                 f"a {duration:.1f} s stride at planning_rate_hz={self.gait.planning_rate_hz:g} "
                 f"needs {n} whole-body IK samples (at most {MAX_PLAN_SAMPLES}): lower "
                 "planning_rate_hz or raise the speeds",
@@ -523,5 +493,7 @@ class StridePlanner:
         if failure is not None:
             i, limb, why = failure
             kind = PlanProblem.BRANCH_SWITCH if why == "IK branch switch" else PlanProblem.IK_FAILURE
-            return times, q, (kind, limb, f"limb {limb} {why} at t={times[i]:.2f} s (between key stages)")
+            return times, q, PlanIssue(
+                kind, limb, f"limb {limb} {why} at t={times[i]:.2f} s (between key stages)"
+            )
         return times, q, None

@@ -33,6 +33,7 @@ from typing import Annotated, Any
 
 from pydantic import BaseModel, ConfigDict, Field, Strict, StrictInt, ValidationError
 
+from microgait.constants import TRAVERSAL_M
 from microgait.courses.handrails import MAX_SEED
 from microgait.errors import ConfigError
 from microgait.planning.gait import CONDITIONS, GaitParams, gait_from_dict
@@ -48,7 +49,7 @@ QUICK_COURSES = range(2)
 #: Traversal distance of the --quick study [m] (the paper's task is 10 m).
 QUICK_TRAVERSAL_M = 2.0
 #: Traversal distance of a trial [m] (methods.tex: a 10 m forward traversal).
-DEFAULT_TRAVERSAL_M = 10.0
+DEFAULT_TRAVERSAL_M = TRAVERSAL_M
 #: Default per-trial budgets: wall-clock [s] and simulated time [s].
 DEFAULT_WALL_TIME_BUDGET_S = 600.0
 DEFAULT_SIM_TIME_BUDGET_S = 400.0

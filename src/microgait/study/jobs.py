@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from microgait import __version__
+from microgait.constants import TRAVERSAL_M
 from microgait.robots.builtin import load_robot
 from microgait.study.config import StudyDefinition
 
@@ -92,7 +93,7 @@ def trial_key(job: Mapping[str, Any], versions: Mapping[str, str]) -> str:
         "course_seed": int(job["course_seed"]),
         "study_seed": int(job["study_seed"]),
         "sim_time_budget_s": float(job["sim_time_budget_s"]),
-        "traversal_m": float(job.get("traversal_m", 10.0)),
+        "traversal_m": float(job.get("traversal_m", TRAVERSAL_M)),
         "versions": {name: versions[name] for name in KEY_PACKAGES},
     }
     return hashlib.sha256(canonical_json(payload).encode("ascii")).hexdigest()

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from microgait.outcome import FAILURE_REASONS as _FAILURE_REASONS
 from microgait.metrics.accumulators import METRIC_NAMES
 
 #: Scalar fields of a result and their SQL column types.
@@ -43,20 +44,9 @@ DERIVED_COLUMNS: dict[str, str] = {
     "nominal_failure": "TEXT",
 }
 
-#: Why a trial failed (None when it succeeded). "rail_collision": a limb touched a rail
-#: other than its gripper's target; "error": the trial function raised or returned a bad
-#: result; "worker_lost": its worker process died.
-FAILURE_REASONS: tuple[str, ...] = (
-    "planning",
-    "grasp_lost",
-    "wrench_infeasible",
-    "self_collision",
-    "rail_collision",
-    "diverged",
-    "timeout",
-    "worker_lost",
-    "error",
-)
+#: Why a trial failed (None when it succeeded): every :class:`~microgait.outcome.FailureReason`
+#: value, ``worker_lost`` and ``error`` included.
+FAILURE_REASONS: tuple[str, ...] = _FAILURE_REASONS
 
 #: Longest error message kept in a result (the traceback is kept separately).
 _MAX_MESSAGE_CHARS = 2000

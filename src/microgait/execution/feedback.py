@@ -1,0 +1,232 @@
+"""The executor's two corrections for the unactuated base: swing feedback and rebase.
+
+The base is not actuated: while few limbs hold it (two-contact phases have no moment
+capacity about their contact line) its pose drifts from the plan, by centimetres in long
+two-contact phases. Two corrections keep the limbs on task:
+
+* :class:`SwingFeedback`: the swinging limbs re-solve their IK against the measured base
+  pose (the relative anchor pose a perception module would provide) and a low-passed
+  correction is added to their planned joint targets;
+* :func:`rebase`: after each re-grasp the stance limbs' remaining targets are re-solved
+  from the measured base pose, blending back to the plan.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+from scipy.spatial.transform import Rotation
+
+from microgait.execution.grippers import Event, GripperEvent
+from microgait.planning.swing import APPROACH, GRASP
+
+if TYPE_CHECKING:
+    from microgait.control.ik import LimbIK
+    from microgait.planning.stride import LimbContact, StridePlan
+
+#: Rate of the swing limbs' world-frame feedback in the transit [steps].
+SWING_FEEDBACK_EVERY = 50
+#: Rate of that feedback in the normal approach and the grasp stage [steps].
+SWING_FEEDBACK_FINE = 10
+#: Low-pass gain of the transit feedback per update (time constant ~ every / gain ms).
+SWING_FEEDBACK_GAIN = 0.5
+#: How far a gripper that has not touched yet keeps moving into the rail in sigma_5 [m].
+GRASP_SEARCH_M = 0.015
+#: Duration over which a re-solved stance target blends in after a re-grasp [s].
+REGRASP_BLEND_S = 0.2
+#: Shortest time over which a measured base offset is blended back to the plan [s].
+REBASE_MIN_S = 0.5
+
+
+def _quintic_fade(x: np.ndarray) -> np.ndarray:
+    """1 at x = 0 to 0 at x = 1 with zero slope and curvature at both ends."""
+    return 1.0 - (10 * x**3 - 15 * x**4 + 6 * x**5)
+
+
+class SwingFeedback:
+    """Track the planned world-frame gripper paths of the swinging limbs.
+
+    Every ``SWING_FEEDBACK_EVERY`` steps in the transit (at gain ``SWING_FEEDBACK_GAIN``)
+    and every ``SWING_FEEDBACK_FINE`` steps at full gain in the approach and the grasp, a
+    swinging limb re-solves its IK for its planned gripper pose against the measured base
+    pose; the low-passed difference to its planned joints is ``correction``, which the
+    1 kHz loop adds to the joint command. During the grasp stage a gripper that does not
+    touch yet keeps moving along the contact normal into the rail (a guarded approach, up
+    to ``GRASP_SEARCH_M``).
+
+    Args:
+        limb_names: the robot's limbs in spec order.
+        iks: per limb, its IK solver.
+        dt: the simulation step [s].
+        correction: (n_limbs * 6,) the joint-command correction [rad], updated in place
+            (the compiled loop holds a view of it).
+    """
+
+    def __init__(
+        self, limb_names: list[str], iks: dict[str, LimbIK], dt: float, correction: np.ndarray
+    ) -> None:
+        self.limb_names = limb_names
+        self.iks = iks
+        self.dt = dt
+        self.correction = correction
+        self._samples: dict[int, tuple[np.ndarray, ...]] = {}
+        self._plan: StridePlan | None = None
+
+    def schedule(self, plan: StridePlan, n_steps: int, events: list[Event]) -> dict[int, list[int]]:
+        """Prepare a stride: when each swinging limb's feedback runs, and its planned pose.
+
+        A limb is in swing from its release event to its grasp-done event. The planned
+        swing time, stage, gripper position and rotation at every ``SWING_FEEDBACK_FINE``-th
+        step are sampled once per stride, in one vectorized call per limb.
+
+        Returns:
+            per feedback step, the limbs whose feedback runs then.
+        """
+        steps = np.arange(0, n_steps, SWING_FEEDBACK_FINE)
+        window = {(e.kind, e.limb): e.step for e in events}
+        self._samples = {}
+        self._plan = plan
+        calls: dict[int, list[int]] = {}
+        for k, name in enumerate(self.limb_names):
+            swing = plan.swings.get(name)
+            if swing is None or (GripperEvent.RELEASE, k) not in window:
+                continue
+            local_t = steps * self.dt - plan.schedule.swing_window(name)[0]
+            stages = swing.stage_at(local_t)
+            sample = swing.sample(local_t)
+            self._samples[k] = (local_t, stages, sample.positions, sample.rotations)
+            in_swing = (steps >= window[(GripperEvent.RELEASE, k)]) & (
+                steps < window[(GripperEvent.GRASP_DONE, k)]
+            )
+            due = in_swing & ((stages >= APPROACH) | (steps % SWING_FEEDBACK_EVERY == 0))
+            for step in steps[due]:
+                calls.setdefault(int(step), []).append(k)
+        return calls
+
+    def update(
+        self,
+        q_des: np.ndarray,
+        s: int,
+        limbs: list[int],
+        base_position: np.ndarray,
+        base_rotation: np.ndarray,
+        touching: np.ndarray,
+    ) -> None:
+        """Run the feedback of ``limbs`` at stride step ``s`` (a step :meth:`schedule`
+        returned) from the measured base pose (world) and the grippers' touch flags."""
+        assert self._plan is not None, "schedule() prepares the stride"
+        i = s // SWING_FEEDBACK_FINE
+        for k in limbs:
+            name = self.limb_names[k]
+            times, stages, positions, rotations = self._samples[k]
+            local_t, stage = times[i], int(stages[i])
+            fine = stage >= APPROACH
+            target, rotation = positions[i], rotations[i]
+            if stage == GRASP and not touching[k]:
+                st = self._plan.swings[name].stage_times
+                depth = GRASP_SEARCH_M * min(1.0, (local_t - st[4]) / max(st[5] - st[4], 1e-9))
+                target = target - rotation[:, 2] * depth
+            cols = slice(6 * k, 6 * k + 6)
+            q_plan = q_des[s, cols]
+            q = self.iks[name].solve_one(
+                base_rotation.T @ (target - base_position),
+                base_rotation.T @ rotation,
+                q_plan + self.correction[cols],
+            )
+            if q is not None:
+                gain = 1.0 if fine else SWING_FEEDBACK_GAIN
+                self.correction[cols] += gain * ((q - q_plan) - self.correction[cols])
+
+    def bake_in(self, q_des: np.ndarray, s: int, limb: int) -> None:
+        """A limb that re-grasped keeps its correction in its targets from step ``s`` on."""
+        cols = slice(6 * limb, 6 * limb + 6)
+        q_des[s:, cols] += self.correction[cols]
+        self.correction[cols] = 0.0
+
+
+def rebase(
+    plan: StridePlan,
+    limb_names: list[str],
+    iks: dict[str, LimbIK],
+    contacts: dict[str, LimbContact],
+    stance: np.ndarray,
+    base_position: np.ndarray,
+    base_rotation: np.ndarray,
+    q_des: np.ndarray,
+    qd_des: np.ndarray,
+    qdd_des: np.ndarray,
+    s: int,
+    dt: float,
+) -> None:
+    """Re-solve every stance limb's remaining targets after a re-grasp, in place.
+
+    The rest of the stride's base trajectory starts from the measured base pose and blends
+    back to the planned one (quintic weight, over at least ``REBASE_MIN_S``): by the end
+    of the stride for limbs that do not swing again in it, by their swing start for limbs
+    that do (their plan from their swing on is kept). Every stance limb is re-solved
+    against that base path and its measured gripper pose, and the new targets blend in
+    over ``REGRASP_BLEND_S``, so nothing jumps and the limbs stop fighting each other over
+    a base pose they cannot reach. A limb whose re-solve fails keeps its planned targets
+    (the grasp monitor watches its grasp).
+
+    Args:
+        plan: the stride's plan.
+        limb_names: the robot's limbs in spec order.
+        iks: per limb, its IK solver.
+        contacts: per limb, its grasp as measured.
+        stance: (n_limbs,) bool, the limbs holding now.
+        base_position, base_rotation: the measured base pose (world).
+        q_des, qd_des, qdd_des: (n_steps, n_limbs * 6) the stride's joint targets and
+            their derivatives, rewritten from step ``s`` on.
+        s: the step of the re-grasp.
+        dt: the simulation step [s].
+    """
+    n_steps = len(q_des)
+    if s >= n_steps - 2:
+        return
+    t = np.arange(s, n_steps) * dt
+    grid = np.unique(np.concatenate([[t[0]], plan.times[plan.times > t[0]], [t[-1]]]))
+    if len(grid) < 3:
+        return
+    planned = plan.base.sample(grid)
+    p_err = base_position - planned.positions[0]
+    rot_err = Rotation.from_matrix(base_rotation @ planned.rotations[0].T).as_rotvec()
+    xb = np.clip((t - t[0]) / REGRASP_BLEND_S, 0.0, 1.0)
+    wb = _quintic_fade(xb)
+    wbd = -(30 * xb**2 - 60 * xb**3 + 30 * xb**4) / REGRASP_BLEND_S
+    wbdd = -(60 * xb - 180 * xb**2 + 120 * xb**3) / REGRASP_BLEND_S**2
+    for k, name in enumerate(limb_names):
+        if not stance[k]:
+            continue
+        swing_start = plan.schedule.swing_window(name)[0]
+        # limbs that swing later keep their plan from their swing on: the offset
+        # fades out by their swing start; the others follow it to the stride end
+        horizon = swing_start if swing_start > grid[0] else grid[-1]
+        n_h = int(np.searchsorted(t, horizon, side="right"))
+        g = grid[grid <= horizon]
+        if len(g) < 3 or n_h < 2:
+            continue
+        span = max(g[-1] - g[0], REBASE_MIN_S)
+        w = _quintic_fade(np.clip((g - g[0]) / span, 0.0, 1.0))
+        rows = slice(0, len(g))
+        p_b = planned.positions[rows] + w[:, None] * p_err
+        R_b = Rotation.from_rotvec(w[:, None] * rot_err).as_matrix() @ planned.rotations[rows]
+        contact = contacts[name]
+        cols = slice(6 * k, 6 * k + 6)
+        P = np.einsum("nji,nj->ni", R_b, contact.position - p_b)
+        R = np.einsum("nji,jk->nik", R_b, contact.rotation)
+        q_grid, ok, _ = iks[name].solve_many(P, R, q_des[s, cols])
+        if not ok.all():
+            continue
+        if horizon < grid[-1]:  # end exactly on the planned targets at the swing start
+            q_grid[-1] = q_des[min(s + n_h - 1, n_steps - 1), cols]
+        spline = CubicSpline(g, q_grid, axis=0, bc_type="clamped")
+        th = t[:n_h]
+        new_q, new_qd, new_qdd = spline(th), spline(th, 1), spline(th, 2)
+        offset = q_des[s, cols] - new_q[0]
+        end = s + n_h
+        q_des[s:end, cols] = new_q + wb[:n_h, None] * offset
+        qd_des[s:end, cols] = new_qd + wbd[:n_h, None] * offset
+        qdd_des[s:end, cols] = new_qdd + wbdd[:n_h, None] * offset
