@@ -171,6 +171,7 @@ def test_rebase_keeps_continuity_and_reaches_the_grasps_from_the_drifted_base(st
                          planned.rotations[0])
         contacts[name] = LimbContact(plan.targets[name], p, R)
     before = q_des.copy()
+    before_qd = qd_des.copy()
     rebase(plan, names, runner.planner.iks, contacts, stance, base_p, base_R,
            q_des, qd_des, qdd_des, s, dt)
     np.testing.assert_array_equal(q_des[:s], before[:s])
@@ -203,3 +204,9 @@ def test_rebase_keeps_continuity_and_reaches_the_grasps_from_the_drifted_base(st
         c = slice(6 * k, 6 * k + 6)
         np.testing.assert_array_equal(q_des[j:, c], before[j:, c])
         assert np.abs(q_des[s + 50, c] - before[s + 50, c]).max() > 1e-4  # it did move
+        # and join it without a jump in target or speed
+        plan_step = np.abs(before[j, c] - before[j - 1, c]).max()
+        assert np.abs(q_des[j, c] - q_des[j - 1, c]).max() <= 2 * plan_step + 1e-9
+        np.testing.assert_allclose(qd_des[j - 1, c], before_qd[j - 1, c], atol=1e-9)
+    # the re-grasp leaves with the planned joint speed
+    np.testing.assert_allclose(qd_des[s], before_qd[s], atol=1e-9)

@@ -23,7 +23,7 @@ from microgait.execution.grippers import Event, GripperEvent
 from microgait.planning.swing import APPROACH, GRASP
 
 if TYPE_CHECKING:
-    from microgait.control.ik import LimbIK
+    from microgait.kinematics.ik import LimbIK
     from microgait.planning.stride import LimbContact, StridePlan
 
 #: Rate of the swing limbs' world-frame feedback in the transit [steps].
@@ -168,8 +168,10 @@ def rebase(
     that do (their plan from their swing on is kept). Every stance limb is re-solved
     against that base path and its measured gripper pose, and the new targets blend in
     over ``REGRASP_BLEND_S``, so nothing jumps and the limbs stop fighting each other over
-    a base pose they cannot reach. A limb whose re-solve fails keeps its planned targets
-    (the grasp monitor watches its grasp).
+    a base pose they cannot reach. The re-solved targets are C1 at both ends: they leave
+    the re-grasp with the planned joint speed and join the plan at a later limb's swing
+    start with its target and speed (the stride end is at rest). A limb whose re-solve
+    fails keeps its planned targets (the grasp monitor watches its grasp).
 
     Args:
         plan: the stride's plan.
@@ -190,7 +192,7 @@ def rebase(
     grid = np.unique(np.concatenate([[t[0]], plan.times[plan.times > t[0]], [t[-1]]]))
     if len(grid) < 3:
         return
-    planned = plan.base.sample(grid)
+    planned = plan.base.sample(grid[:1])
     p_err = base_position - planned.positions[0]
     rot_err = Rotation.from_matrix(base_rotation @ planned.rotations[0].T).as_rotvec()
     xb = np.clip((t - t[0]) / REGRASP_BLEND_S, 0.0, 1.0)
@@ -205,14 +207,18 @@ def rebase(
         # fades out by their swing start; the others follow it to the stride end
         horizon = swing_start if swing_start > grid[0] else grid[-1]
         n_h = int(np.searchsorted(t, horizon, side="right"))
-        g = grid[grid <= horizon]
-        if len(g) < 3 or n_h < 2:
+        if n_h < 2:
+            continue
+        # the knots: the planning samples before the horizon's last step, and that step
+        t_h = t[n_h - 1]
+        g = np.concatenate([grid[grid < t_h], [t_h]])
+        if len(g) < 3:
             continue
         span = max(g[-1] - g[0], REBASE_MIN_S)
         w = _quintic_fade(np.clip((g - g[0]) / span, 0.0, 1.0))
-        rows = slice(0, len(g))
-        p_b = planned.positions[rows] + w[:, None] * p_err
-        R_b = Rotation.from_rotvec(w[:, None] * rot_err).as_matrix() @ planned.rotations[rows]
+        planned_g = plan.base.sample(g)
+        p_b = planned_g.positions + w[:, None] * p_err
+        R_b = Rotation.from_rotvec(w[:, None] * rot_err).as_matrix() @ planned_g.rotations
         contact = contacts[name]
         cols = slice(6 * k, 6 * k + 6)
         P = np.einsum("nji,nj->ni", R_b, contact.position - p_b)
@@ -220,9 +226,15 @@ def rebase(
         q_grid, ok, _ = iks[name].solve_many(P, R, q_des[s, cols])
         if not ok.all():
             continue
-        if horizon < grid[-1]:  # end exactly on the planned targets at the swing start
-            q_grid[-1] = q_des[min(s + n_h - 1, n_steps - 1), cols]
-        spline = CubicSpline(g, q_grid, axis=0, bc_type="clamped")
+        last = s + n_h - 1
+        end_velocity = np.zeros(6)
+        if horizon < grid[-1]:  # join the plan at the swing start: same target and speed
+            q_grid[-1] = q_des[last, cols]
+            end_velocity = qd_des[last, cols]
+        # C1 at both ends: the re-grasp's planned joint speed, and the plan's (or rest)
+        spline = CubicSpline(
+            g, q_grid, axis=0, bc_type=((1, qd_des[s, cols]), (1, end_velocity))
+        )
         th = t[:n_h]
         new_q, new_qd, new_qdd = spline(th), spline(th, 1), spline(th, 2)
         offset = q_des[s, cols] - new_q[0]
