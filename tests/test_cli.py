@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -91,10 +92,17 @@ def test_bench_reports_every_figure() -> None:
                 "score_orders_ms", "trials_per_core_hour"):
         stats = figures[key]
         assert 0.0 < stats["min"] <= stats["median"] <= stats["max"] < float("inf"), key
-    # ratios are the quotients of the measured figures (no timing is asserted here)
-    assert figures["contact_ratio"]["median"] > 0.0 and figures["overhead_ratio"]["median"] > 0.0
-    assert figures["peak_rss_mb"] > 0.0
-    assert abs(figures["rss_growth_mb_per_100_trials"]) < float("inf")
+    # one repeat: each ratio is the quotient of the figures measured (no timing is asserted)
+    med = {key: figures[key]["median"] for key in ("bare_step_us", "contact_free_step_us",
+                                                   "trial_step_us")}
+    assert figures["overhead_ratio"]["median"] == pytest.approx(
+        med["trial_step_us"] / med["bare_step_us"], rel=1e-12)
+    assert figures["contact_ratio"]["median"] == pytest.approx(
+        med["bare_step_us"] / med["contact_free_step_us"], rel=1e-12)
+    # this process imported MuJoCo, numpy and scipy and built scenes: tens of MB at least,
+    # and less than the machine has
+    assert 50.0 < figures["peak_rss_mb"] < 24 * 1024
+    assert math.isfinite(figures["rss_growth_mb_per_100_trials"])
 
 
 def test_bench_rejects_an_unknown_robot() -> None:

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from microgait.control.ik import LimbIK
+from microgait.kinematics.ik import LimbIK
 from microgait.robots import BUILTIN_ROBOTS, load_robot
 
 
@@ -28,8 +28,8 @@ def test_fk_of_ik_round_trip(name: str) -> None:
             result = ik.solve(p, R, q_ref=guess)
             assert result.ok, result.reason
             p2, R2 = ik.kin.forward(result.q)
-            assert np.linalg.norm(p2 - p) < 1e-4
-            assert _rotation_error(R, R2) < 1e-3
+            assert np.linalg.norm(p2 - p) < 1e-9
+            assert _rotation_error(R, R2) < 1e-9
             assert ik.kin.within_limits(result.q)
             checked += 1
     assert checked == 240

@@ -11,7 +11,7 @@ import pytest
 
 from microgait.errors import ConfigError
 from microgait.robots import BUILTIN_ROBOTS, builtin_path, load_robot, robot_from_dict
-from microgait.robots.kinematics import LimbKinematics
+from microgait.kinematics.limb import LimbKinematics
 from microgait.robots.mjcf import RobotIndex, robot_model_spec
 
 

@@ -8,7 +8,7 @@ import pytest
 from scene_cache import cached_scene
 
 from microgait.control.computed_torque import ComputedTorqueController, step_controlled
-from microgait.control.ik import LimbIK
+from microgait.kinematics.ik import LimbIK
 from microgait.execution.grasp_probe import pull_test
 from microgait.robots import BUILTIN_ROBOTS, load_robot
 from microgait.robots.mjcf import robot_model_spec
@@ -38,14 +38,22 @@ def test_holds_still_for_one_second(name: str, seed: int) -> None:
     assert min(data.contact[i].dist for i in range(data.ncon)) > -2e-3 - 5e-4
 
 
-def test_grasp_holds_240_and_lets_go_by_290() -> None:
+#: The tolerance on the measured grasp capacity: within 2 % of the spec's grasp force
+#: (the rate of the ramp moves it by less: 262.9 N at 20 N/s, 261.1 N at 5 N/s).
+CAPACITY_TOLERANCE = 0.02
+
+
+def test_grasp_holds_below_and_lets_go_at_its_capacity() -> None:
     robot = load_robot("ypp")
+    capacity = robot.gripper.grasp_force_n  # 260 N (Table I)
     held = pull_test(robot, start_force_n=100.0, end_force_n=240.0, rate_n_per_s=40.0, hold_s=1.0)
     assert held.release_force_n is None
     assert held.hold_creep_m < 1e-3
     released = pull_test(robot, start_force_n=200.0, end_force_n=290.0, rate_n_per_s=20.0)
     assert released.release_force_n is not None
-    assert 240.0 < released.release_force_n <= 290.0
+    assert released.release_force_n == pytest.approx(capacity, rel=CAPACITY_TOLERANCE)
+    slow = pull_test(robot, start_force_n=250.0, end_force_n=270.0, rate_n_per_s=5.0)
+    assert slow.release_force_n == pytest.approx(capacity, rel=CAPACITY_TOLERANCE)
 
 
 def test_half_grasp_command_halves_the_capacity() -> None:

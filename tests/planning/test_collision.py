@@ -9,7 +9,7 @@ import functools
 import numpy as np
 import pytest
 
-from microgait.control.ik import LimbIK
+from microgait.kinematics.ik import LimbIK
 from microgait.planning.collision import (
     BASE_NAME,
     EE,
@@ -27,7 +27,8 @@ from microgait.planning.collision import (
     segment_box_distance,
     segment_distances,
 )
-from microgait.robots import BUILTIN_ROBOTS, LimbKinematics, load_robot, robot_from_dict
+from microgait.kinematics.limb import LimbKinematics
+from microgait.robots import BUILTIN_ROBOTS, load_robot, robot_from_dict
 
 _GRID = 301  # samples per segment parameter in the brute-force references
 

@@ -1,5 +1,6 @@
-"""Low-level control: limb inverse kinematics and computed-torque joint control."""
+"""Low-level control: computed-torque joint control (Eq. 3). The limb IK lives in
+:mod:`microgait.kinematics`."""
 
-from microgait.control.ik import IKResult, LimbIK
+from microgait.control.computed_torque import ComputedTorqueController, ControlGains
 
-__all__ = ["IKResult", "LimbIK"]
+__all__ = ["ComputedTorqueController", "ControlGains"]

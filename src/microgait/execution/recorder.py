@@ -14,7 +14,7 @@ import numpy as np
 
 from microgait.metrics import MetricAccumulator
 from microgait.metrics.accumulators import WB_FILTER_WINDOW_S
-from microgait.robots.kinematics import axis_rotations
+from microgait.kinematics.rotation import axis_rotations
 from microgait.robots.mjcf import RobotIndex
 from microgait.robots.spec import AXIS_VECTORS, RobotSpec
 

@@ -15,7 +15,7 @@ import mujoco
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from microgait.control.ik import LimbIK
+from microgait.kinematics.ik import LimbIK
 from microgait.courses.anchors import Anchor, Course
 from microgait.errors import KinematicsError
 from microgait.planning.stride_goal import base_pose_from_contacts, grasp_frame

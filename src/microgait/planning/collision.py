@@ -43,7 +43,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from microgait.robots.spec import AXIS_VECTORS, RobotSpec
+from microgait.kinematics.limb import EE, HIP, KNEE, WRIST, ChainPoints, limb_points
+from microgait.robots.spec import RobotSpec
 
 #: Link 3 capsule radius as a fraction of ``link_radius_m`` (as in the MJCF).
 LINK3_RADIUS_FACTOR = 0.6
@@ -53,81 +54,12 @@ MOTOR_BALL_FACTOR = 0.8
 LINK1_BASE_EXEMPT_FRACTION = 0.5
 #: Name of the base box in pair names.
 BASE_NAME = "base"
-#: Index of each chain point in the last-but-one axis of :func:`limb_points`.
-HIP, KNEE, WRIST, EE = 0, 1, 2, 3
 
 #: Samples evaluated together: keeps the temporaries small (cache-resident, no fresh
 #: page faults), which is several times faster than one pass over long motions.
 _CHUNK_SAMPLES = 64
 _PARALLEL_SIN2 = 1e-14  # relative floor of a e - b^2 in segment_distances
 _TINY = 1e-300  # floor of denominators that may vanish (their numerators then vanish too)
-
-
-# --------------------------------------------------------------------------- kinematics
-
-
-def _skew(k: np.ndarray) -> np.ndarray:
-    """(..., 3, 3) cross-product matrices of the vectors ``k`` (..., 3)."""
-    x, y, z = k[..., 0], k[..., 1], k[..., 2]
-    zero = np.zeros_like(x)
-    rows = [np.stack(r, axis=-1) for r in ([zero, -z, y], [z, zero, -x], [-y, x, zero])]
-    return np.stack(rows, axis=-2)
-
-
-class _ChainPoints:
-    """Vectorized FK of the hip, knee, wrist and end-effector points of every limb."""
-
-    def __init__(self, robot: RobotSpec) -> None:
-        limbs = robot.limbs
-        self.n_limbs = len(limbs)
-        self.axes = np.array([[AXIS_VECTORS[j.axis] for j in limb.joints] for limb in limbs])
-        self.hips = np.array([limb.mount_position_m for limb in limbs])
-        self.mounts = np.array([limb.rotation_limb_to_base() for limb in limbs])
-        self.lengths = np.array([limb.link_lengths_m for limb in limbs])
-        # Rodrigues R = I cos + K sin + k k^T (1 - cos) with constant K and k k^T.
-        self._skew = _skew(self.axes)  # (L, 6, 3, 3)
-        self._outer = self.axes[..., :, None] * self.axes[..., None, :]
-
-    def __call__(self, q: np.ndarray) -> np.ndarray:
-        q = np.asarray(q, dtype=float)
-        if q.ndim != 3 or q.shape[1:] != (self.n_limbs, 6):
-            raise ValueError(f"joint angles must have shape (n, {self.n_limbs}, 6), got {q.shape}")
-        c, s = np.cos(q)[..., None, None], np.sin(q)[..., None, None]
-        R = c * np.eye(3) + s * self._skew + (1.0 - c) * self._outer  # (n, L, 6, 3, 3)
-        R01 = self.mounts @ R[:, :, 0] @ R[:, :, 1]
-        R012 = R01 @ R[:, :, 2]
-        # Link 3 direction: the -z column of R012 R3 R4 R5, as matrix-vector products.
-        tool_z = R[:, :, 5, :, 2]
-        for i in (4, 3):
-            tool_z = np.einsum("nlij,nlj->nli", R[:, :, i], tool_z)
-        tool_z = np.einsum("nlij,nlj->nli", R012, tool_z)
-        L = self.lengths
-        hip = np.broadcast_to(self.hips, R01.shape[:2] + (3,))
-        knee = hip - L[:, 0, None] * R01[..., :, 2]
-        wrist = knee - L[:, 1, None] * R012[..., :, 2]
-        ee = wrist - L[:, 2, None] * tool_z
-        return np.stack([hip, knee, wrist, ee], axis=-2)
-
-
-def limb_points(robot: RobotSpec, q: np.ndarray) -> np.ndarray:
-    """Hip, knee, wrist centre and end-effector centre of every limb, vectorized.
-
-    Uses the conventions of :meth:`microgait.robots.kinematics.LimbKinematics.frames`
-    (limb frame = base frame yawed by ``mount_yaw_deg``, joints rotate about their
-    named axes in order, links along the limb frame's -z at zero).
-
-    Args:
-        robot: the robot.
-        q: (n, n_limbs, 6) joint angles [rad], limbs in ``robot.limbs`` order.
-
-    Returns:
-        (n, n_limbs, 4, 3) points in the base frame [m], indexed by
-        :data:`HIP`, :data:`KNEE`, :data:`WRIST`, :data:`EE`.
-
-    Raises:
-        ValueError: ``q`` has the wrong shape.
-    """
-    return _ChainPoints(robot)(q)
 
 
 # ------------------------------------------------------------------------- distances
@@ -430,7 +362,7 @@ class SelfCollisionChecker:
         self.robot = robot
         self.margin_m = float(margin_m)
         self.capsules = robot_capsules(robot, include_motor_balls)
-        self._fk = _ChainPoints(robot)
+        self._fk = ChainPoints(robot)
         self._half = 0.5 * np.array(robot.base.size_m)
         caps = self.capsules
         # Index of each capsule's segment start / end among the (n_limbs * 4) chain points.

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from microgait.control.ik import LimbIK
+from microgait.kinematics.ik import LimbIK
 from microgait.courses.anchors import Anchor, Course
 from microgait.outcome import FailureReason
 from microgait.planning.base_trajectory import BaseTrajectory, TrapezoidProfile

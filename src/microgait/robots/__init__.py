@@ -1,7 +1,7 @@
-"""Robot models: validated specs, the built-in quadrupeds, kinematics, MJCF generation."""
+"""Robot models: validated specs, the built-in quadrupeds, MJCF generation (their
+kinematics: :mod:`microgait.kinematics`)."""
 
 from microgait.robots.builtin import BUILTIN_ROBOTS, builtin_path, load_robot
-from microgait.robots.kinematics import LimbKinematics
 from microgait.robots.spec import (
     BaseSpec,
     GripperSpec,
@@ -17,7 +17,6 @@ __all__ = [
     "BaseSpec",
     "GripperSpec",
     "JointSpec",
-    "LimbKinematics",
     "LimbSpec",
     "RobotSpec",
     "builtin_path",
