@@ -1,15 +1,20 @@
 """The monitor probe: simulated detachment against closed-form grasp capacity, determinism,
-and the verdicts of the calibrated monitor."""
+the verdicts of the calibrated monitor, and the calibrations themselves."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
+from microgait.errors import ConfigError
 from microgait.execution.monitor import MonitorSettings
 from microgait.execution.monitor_probe import (
+    TIPPING_GRID_NM,
+    TORSION_ARM_GRID_M,
+    ProbeCase,
     ProbeSetup,
     calibrate,
+    calibrate_many,
     draw_setup,
     evaluate,
     probe_margin,
@@ -57,8 +62,48 @@ def test_same_probe_same_outcome() -> None:
 @pytest.mark.slow
 def test_calibration_separates_held_from_let_go_probes() -> None:
     cases = [run_probe(ROBOT, 0, 0, setup=_pull(f * 1040.0)) for f in (0.1, 0.3, 1.3, 2.0)]
-    settings = calibrate(cases, ROBOT)
+    for model in ("compliant", "gripper"):
+        settings = calibrate(cases, ROBOT, model)
+        assert settings.contact_model == model
+        margins = [probe_margin(c, settings, ROBOT) for c in cases]
+        report = evaluate(cases, margins, settings.threshold_n)
+        assert report["agreement"] == 1.0 and report["false_safe_rate"] == 0.0
+        assert report["n"] == 4 and report["let_go"] == 2
+
+
+def _shear_case(load_n: float, let_go: bool) -> ProbeCase:
+    """Four grippers on a flat rail, a shear through their centroid: equal shares."""
+    points = np.array([[0.4, 0.3, 0.0], [0.4, -0.3, 0.0], [-0.4, 0.3, 0.0], [-0.4, -0.3, 0.0]])
+    return ProbeCase(
+        0,
+        0,
+        ("LF", "RF", "LH", "RH"),
+        points,
+        np.tile([0.0, 0.0, 1.0], (4, 1)),
+        np.zeros(3),
+        np.array([-1.0, 0, 0, 0, 0, 0]),
+        load_n,
+        let_go,
+        load_n if let_go else None,
+        "",
+    )
+
+
+def test_the_compliant_calibration_recovers_a_friction_from_outcomes() -> None:
+    """Simulated-like outcomes of a stance that slips beyond mu = 0.5 per gripper (no
+    simulation): the fit finds mu = 0.5, and the other capacities (never needed) go to
+    the largest candidates."""
+    capacity = 4 * 0.5 * ROBOT.gripper.grasp_force_n  # 520 N, the polygon keeps 98 % of it
+    cases = [_shear_case(f, f > capacity) for f in (300.0, 400.0, 480.0, 560.0, 650.0, 800.0)]
+    settings = calibrate_many([(ROBOT, cases)])
+    assert settings.contact_model == "compliant" and settings.friction == 0.5
+    assert settings.tipping_moment_nm == TIPPING_GRID_NM[-1]
+    assert settings.torsion_arm_m == TORSION_ARM_GRID_M[-1]
     margins = [probe_margin(c, settings, ROBOT) for c in cases]
-    report = evaluate(cases, margins, settings.threshold_n)
-    assert report["agreement"] == 1.0 and report["false_safe_rate"] == 0.0
-    assert report["n"] == 4 and report["let_go"] == 2
+    assert evaluate(cases, margins, 0.0)["agreement"] == 1.0
+
+
+def test_the_point_model_has_nothing_to_calibrate() -> None:
+    with pytest.raises(ConfigError) as info:
+        calibrate_many([(ROBOT, [_shear_case(300.0, False)])], "point")
+    assert info.value.field == "contact_model"

@@ -6,10 +6,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from microgait.errors import ConfigError
 from microgait.execution.monitor import MonitorSettings, WrenchMonitor
 from microgait.execution.trial import TrialOptions, TrialRunner
 from microgait.planning.gait import condition_params
 from microgait.robots import load_robot
+from microgait.wrench.compliant_set import CompliantStanceSet
+from microgait.wrench.gripper_set import GripperWrenchSet
 
 
 def _stance():
@@ -30,7 +33,7 @@ def _monitor(model: str = "gripper") -> WrenchMonitor:
     return WrenchMonitor(load_robot("ypp"), settings)
 
 
-@pytest.mark.parametrize("model", ["gripper", "point"])
+@pytest.mark.parametrize("model", ["compliant", "gripper", "point"])
 def test_lower_bound_never_exceeds_the_margin(model: str) -> None:
     monitor = _monitor(model)
     key, contacts = _stance()
@@ -79,6 +82,30 @@ def test_the_stance_set_counts_released_grippers_as_friction_only() -> None:
     assert monitor._set.support(away)[0] == pytest.approx(push_3 + 0.4 * 260.0, rel=1e-9)
 
 
+def test_the_compliant_set_shares_the_load_among_engaged_grippers_only() -> None:
+    """A touching gripper without adhesion is left out of the load sharing (it cannot pull;
+    its push is not counted); with no gripper engaged the stance is its friction cones."""
+    monitor = _monitor("compliant")
+    key, contacts = _stance()
+    com = np.array([0.0, 0.0, 0.35])
+    monitor.rebuild(key[1:], contacts, com)
+    three = monitor._set
+    released = ((key[0][0], False), *key[1:])
+    monitor.rebuild(released, {**contacts, "LF": (*contacts["LF"][:2], False)}, com)
+    assert isinstance(monitor._set, CompliantStanceSet) and monitor._set.n_contacts == 3
+    np.testing.assert_array_equal(monitor._set.distribution, three.distribution)
+    loose = {n: (*c[:2], False) for n, c in contacts.items()}
+    monitor.rebuild(tuple((n, False) for n, _ in key), loose, com)
+    assert isinstance(monitor._set, GripperWrenchSet) and not monitor._set.engaged.any()
+    assert monitor.margin(com, np.array([0.0, 0.0, -50.0, 0.0, 0.0, 0.0])) < 0.0  # no pull
+
+
+def test_monitor_settings_name_an_unknown_model() -> None:
+    with pytest.raises(ConfigError) as info:
+        MonitorSettings("sticky")
+    assert info.value.field == "contact_model"
+
+
 @pytest.mark.slow
 def test_skipping_queries_changes_no_trial_result() -> None:
     """With a time series the monitor queries the table every chunk (exact margins in the
@@ -86,7 +113,10 @@ def test_skipping_queries_changes_no_trial_result() -> None:
     results, queries = [], []
     for record in (0, 10):
         runner = TrialRunner(
-            load_robot("rpp"), 2, condition_params("baseline"), "baseline",
+            load_robot("rpp"),
+            2,
+            condition_params("baseline"),
+            "baseline",
             TrialOptions(traversal_m=0.8, record_every=record),
         )
         query, calls = runner.wrench_monitor.margin, []

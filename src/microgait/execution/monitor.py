@@ -5,13 +5,22 @@
   gripper axis) are read every step; a stance gripper with no touch and a range beyond
   :data:`DETACH_RANGE_M` for :data:`DETACH_STEPS` consecutive steps is lost.
 * Dynamics (Eq. 1): the estimated motion-induced whole-body wrench (rate of change of
-  the robot's momentum over ``monitor_window_s``, world frame, torque about the robot
-  COM) is compared with the feasible contact wrench set of every gripper that touches a
-  rail. The set is the gripper model of :mod:`microgait.wrench.gripper_set` (patch
-  moments, load-sharing deratings) calibrated against simulated detachment
-  (:mod:`microgait.execution.monitor_probe`), or the paper's point-contact set
-  (``monitor_contact_model = "point"``); a residual (distance outside the set) above
-  the threshold (0 N for the calibrated set) means the contacts cannot supply the motion.
+  the robot's momentum over ``monitor_window_s``) is compared with the feasible contact
+  wrench set of the grippers that touch a rail. Both are in the WORLD frame with torques
+  about the robot COM at the start of the stance (not the base frame of the paper's
+  score, Eq. (2)): the set is built once per stance about that fixed point and the motion
+  wrench is moved to it. The set is one of :data:`CONTACT_MODELS`, each calibrated against
+  simulated detachment (:mod:`microgait.execution.monitor_probe`) except ``point``:
+
+  - ``compliant`` (the default): the load follows the stance limbs' stiffness and every
+    engaged gripper must hold its share within its own capacity
+    (:mod:`microgait.wrench.compliant_set`);
+  - ``gripper``: point contacts plus patch moments, derated per stance size for load
+    sharing (:mod:`microgait.wrench.gripper_set`);
+  - ``point``: the paper's point-contact set.
+
+  A residual (distance outside the set) above the threshold (0 N for the calibrated
+  sets) means the contacts cannot supply the motion.
 
 Either condition pauses the task: the trial ends with ``grasp_lost`` or
 ``wrench_infeasible``.
@@ -25,8 +34,17 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from microgait.errors import ConfigError
+from microgait.planning.gait import (
+    MONITOR_FRICTION,
+    MONITOR_MOMENT_STIFFNESS_M2,
+    MONITOR_NORMAL_STIFFNESS_RATIO,
+    MONITOR_TIPPING_MOMENT_NM,
+    MONITOR_TORSION_ARM_M,
+)
 from microgait.robots.spec import RobotSpec
 from microgait.wrench import ContactModel, FeasibleWrenchSet
+from microgait.wrench.compliant_set import CompliantStanceSet, GripperCapacity, LoadSharing
 from microgait.wrench.gripper_set import GripperWrenchSet
 
 if TYPE_CHECKING:
@@ -37,6 +55,12 @@ if TYPE_CHECKING:
 DETACH_RANGE_M = 0.005
 #: Consecutive steps of lost contact before a grasp counts as lost (debounce chatter).
 DETACH_STEPS = 20
+#: The wrench monitor's feasible sets (:class:`MonitorSettings`, ``contact_model``).
+CONTACT_MODELS = ("compliant", "gripper", "point")
+
+#: A stance set of any model: what the monitor queries (``fast_margin``,
+#: ``characteristic_length_m``).
+StanceSet = FeasibleWrenchSet | CompliantStanceSet
 
 
 class GraspMonitor:
@@ -46,7 +70,9 @@ class GraspMonitor:
         self.lost_steps = np.zeros(n_limbs, dtype=int)
         self.range_limit = gripper_radius_m + DETACH_RANGE_M
 
-    def update_block(self, touch: np.ndarray, proximity: np.ndarray, stance: np.ndarray) -> int | None:
+    def update_block(
+        self, touch: np.ndarray, proximity: np.ndarray, stance: np.ndarray
+    ) -> int | None:
         """Returns the index of a lost stance gripper, or None.
 
         Args:
@@ -88,21 +114,45 @@ def _longest_run(column: np.ndarray) -> int:
 
 @dataclass(frozen=True)
 class MonitorSettings:
-    """The wrench monitor's model: ``gripper`` (patch moments, derating) or ``point``.
+    """The wrench monitor's model (one of :data:`CONTACT_MODELS`) and its numbers.
 
-    The gripper model's numbers are per number of engaged grippers, (2 or fewer, 3, 4 or
-    more): the effective patch moment [N m] and the load-sharing deratings of forces and
-    of torques [-]. ``threshold_n``: the residual the monitor tolerates [N].
+    ``compliant`` (the default; constants ``MONITOR_*`` of :mod:`microgait.planning.gait`):
+    ``friction`` [-], ``tipping_moment_nm`` [N m] and ``torsion_arm_m`` [m] are an engaged
+    gripper's capacity (its pull limit is the robot's grasp force), and
+    ``moment_stiffness_m2`` [m^2] and ``normal_stiffness_ratio`` [-] the limbs' relative
+    stiffness that shares the load (:mod:`microgait.wrench.compliant_set`).
+
+    ``gripper``: per number of engaged grippers (2 or fewer, 3, 4 or more), the effective
+    patch moment [N m] and the load-sharing deratings of forces and of torques [-].
+
+    ``threshold_n``: the residual the monitor tolerates [N], for every model.
+
+    Raises:
+        ConfigError: an unknown ``contact_model``.
     """
 
-    contact_model: str = "gripper"
+    contact_model: str = "compliant"
     patch_moment_nm: tuple[float, float, float] = (0.0, 0.0, 0.0)
     force_derating: tuple[float, float, float] = (1.0, 1.0, 1.0)
     torque_derating: tuple[float, float, float] = (1.0, 1.0, 1.0)
     threshold_n: float = 0.0
+    friction: float = MONITOR_FRICTION
+    tipping_moment_nm: float = MONITOR_TIPPING_MOMENT_NM
+    torsion_arm_m: float = MONITOR_TORSION_ARM_M
+    moment_stiffness_m2: float = MONITOR_MOMENT_STIFFNESS_M2
+    normal_stiffness_ratio: float = MONITOR_NORMAL_STIFFNESS_RATIO
+
+    def __post_init__(self) -> None:
+        if self.contact_model not in CONTACT_MODELS:
+            names = ", ".join(CONTACT_MODELS)
+            raise ConfigError(
+                "contact_model", f"must be one of {names}, got {self.contact_model!r}"
+            )
 
     @classmethod
     def of(cls, gait: GaitParams) -> MonitorSettings:
+        """The gait's monitor settings (the compliant model's numbers are the ``MONITOR_*``
+        constants: GaitParams has no fields for them)."""
         return cls(
             gait.monitor_contact_model,
             tuple(gait.monitor_patch_moment_nm),
@@ -110,6 +160,20 @@ class MonitorSettings:
             tuple(gait.monitor_torque_derating),
             gait.wrench_residual_threshold_n,
         )
+
+    def capacity(self, robot: RobotSpec) -> GripperCapacity:
+        """An engaged gripper's capacity in the compliant model."""
+        return GripperCapacity(
+            robot.gripper.grasp_force_n,
+            self.friction,
+            self.tipping_moment_nm,
+            self.torsion_arm_m,
+        )
+
+    @property
+    def sharing(self) -> LoadSharing:
+        """The compliant model's load sharing."""
+        return LoadSharing(self.moment_stiffness_m2, self.normal_stiffness_ratio)
 
     @staticmethod
     def column(engaged: int) -> int:
@@ -124,25 +188,47 @@ def stance_wrench_set(
     reference: np.ndarray,
     robot: RobotSpec,
     settings: MonitorSettings,
-) -> FeasibleWrenchSet:
-    """The monitor's feasible set of a stance (world frame, torques about ``reference``).
+) -> StanceSet:
+    """The monitor's feasible set of a stance (torques about ``reference``).
+
+    All vectors in one frame (the monitor: the world frame, the reference the COM).
 
     Args:
         points: (n, 3) contact points (gripper centre less its radius) [m].
         normals: (n, 3) anchor normals.
-        engaged: (n,) the gripper's adhesion holds (else it only touches: friction cone).
+        engaged: (n,) the gripper's adhesion holds (else it only touches).
         reference: (3,) the point torques are taken about [m].
         robot: the robot (gripper friction and capacity).
-        settings: the monitor's model (``gripper`` or ``point``).
+        settings: the monitor's model (:data:`CONTACT_MODELS`).
+
+    A gripper that only touches counts with its friction cone in the ``gripper`` model;
+    the ``compliant`` model leaves it out of the load sharing (it cannot pull, and what it
+    may push is not counted: conservative) unless no gripper is engaged, when the stance
+    is its friction cones.
     """
     g = robot.gripper
     model = ContactModel(friction_coefficient=g.friction, grasp_force_n=g.grasp_force_n)
     if settings.contact_model == "point":
         return FeasibleWrenchSet(points[engaged], normals[engaged], model, reference=reference)
+    if settings.contact_model == "compliant" and np.any(engaged):
+        return CompliantStanceSet(
+            points[engaged],
+            normals[engaged],
+            settings.capacity(robot),
+            settings.sharing,
+            reference=reference,
+        )
+    if settings.contact_model == "compliant":
+        return GripperWrenchSet(points, normals, model, engaged=engaged, reference=reference)
     k = settings.column(int(np.sum(engaged)))
     return GripperWrenchSet(
-        points, normals, model, engaged=engaged, patch_moment_nm=settings.patch_moment_nm[k],
-        derating=settings.force_derating[k], reference=reference,
+        points,
+        normals,
+        model,
+        engaged=engaged,
+        patch_moment_nm=settings.patch_moment_nm[k],
+        derating=settings.force_derating[k],
+        reference=reference,
         torque_derating=settings.torque_derating[k],
     )
 
@@ -150,12 +236,12 @@ def stance_wrench_set(
 class WrenchMonitor:
     """The wrench condition W_motion in W_feasible (Eq. 1) for the current stance.
 
-    The stance set counts every gripper that touches a rail: an engaged grasp (adhesion
-    on) with the monitor's gripper model, a gripper that only touches (adhesion off after
-    the release, or not yet engaged) with the friction cone alone. The set is built in the
-    world frame about the robot COM at the moment the stance begins (a fixed point) and
-    reused until the stance changes: a change of coordinates, exact for the model. The
-    motion wrench is moved to that point.
+    The stance set counts the grippers that touch a rail: an engaged grasp (adhesion on)
+    with the monitor's model, a gripper that only touches (adhesion off after the release,
+    or not yet engaged) as :func:`stance_wrench_set` says. The set is built in the world
+    frame about the robot COM at the moment the stance begins (a fixed point) and reused
+    until the stance changes: a change of coordinates, exact for every model. The motion
+    wrench (world frame, torque about the current COM) is moved to that point.
 
     Args:
         robot: the robot (gripper model).
@@ -167,7 +253,7 @@ class WrenchMonitor:
         self.settings = settings
         self.threshold = settings.threshold_n
         self.radius = robot.gripper.sphere_radius_m
-        self._set: FeasibleWrenchSet | None = None
+        self._set: StanceSet | None = None
         self._key: tuple | None = None
         self._reference = np.zeros(3)
         self.last_margin = float("nan")
@@ -177,14 +263,19 @@ class WrenchMonitor:
         """Whether the set of ``stance_key`` is the one built."""
         return self._set is not None and stance_key == self._key
 
-    def rebuild(self, stance_key: tuple, contacts: dict[str, tuple[np.ndarray, np.ndarray, bool]],
-                com: np.ndarray) -> None:
+    def rebuild(
+        self,
+        stance_key: tuple,
+        contacts: dict[str, tuple[np.ndarray, np.ndarray, bool]],
+        com: np.ndarray,
+    ) -> None:
         """Build the set of a new stance.
 
         Args:
             stance_key: ((limb, engaged), ...) of the touching grippers.
-            contacts: per limb in the key: gripper centre (3,) [m], anchor normal (3,), engaged.
-            com: (3,) the robot COM now: the set's reference point [m].
+            contacts: per limb in the key: gripper centre (3,) [m], anchor normal (3,), engaged
+                (world frame).
+            com: (3,) the robot COM now (world frame): the set's reference point [m].
         """
         names = [n for n, _ in stance_key]
         centres = np.array([contacts[n][0] for n in names])
@@ -192,7 +283,11 @@ class WrenchMonitor:
         engaged = np.array([contacts[n][2] for n in names], dtype=bool)
         self._reference = com.copy()
         self._set = stance_wrench_set(
-            centres - self.radius * normals, normals, engaged, self._reference, self.robot,
+            centres - self.radius * normals,
+            normals,
+            engaged,
+            self._reference,
+            self.robot,
             self.settings,
         )
         self._key = stance_key
@@ -217,8 +312,14 @@ class WrenchMonitor:
         cx, cy, cz = com.tolist()
         px, py, pz = self._reference.tolist()
         rx, ry, rz = cx - px, cy - py, cz - pz
-        return [fx, fy, fz, tx + (ry * fz - rz * fy), ty + (rz * fx - rx * fz),
-                tz + (rx * fy - ry * fx)]
+        return [
+            fx,
+            fy,
+            fz,
+            tx + (ry * fz - rz * fy),
+            ty + (rz * fx - rx * fz),
+            tz + (rx * fy - ry * fx),
+        ]
 
     def lower_bound(self, stance_key: tuple, com: np.ndarray, wrench_world: np.ndarray) -> float:
         """A lower bound of :meth:`margin` for this wrench without the table query.

@@ -30,10 +30,17 @@ import numpy as np
 from microgait.control.computed_torque import ComputedTorqueController, ControlGains
 from microgait.control.ik import LimbIK
 from microgait.courses import generate_course
+from microgait.errors import ConfigError
 from microgait.execution.monitor import MonitorSettings, stance_wrench_set
 from microgait.execution.scene import build_scene
 from microgait.planning.gait import GaitParams
 from microgait.robots.spec import RobotSpec
+from microgait.wrench.compliant_set import (
+    CompliantStanceSet,
+    GripperCapacity,
+    LoadSharing,
+    required_capacity,
+)
 
 #: Movement of a holding gripper from its grasp that counts as let go [m].
 SLIP_M = 0.01
@@ -146,7 +153,9 @@ def run_probe(
     scene = build_scene(robot, course, height, stance_length, gait.grasp_yaw, gait.limb_collisions)
     model, idx = scene.model, scene.index
     data = scene.new_data()
-    controller = ComputedTorqueController(model, idx, robot, ControlGains(gait.kp_per_s2, gait.kd_per_s))
+    controller = ComputedTorqueController(
+        model, idx, robot, ControlGains(gait.kp_per_s2, gait.kd_per_s)
+    )
     names = robot.limb_names
     q0 = data.qpos[idx.qpos_slice].copy()
     q1 = q0.copy()
@@ -160,7 +169,9 @@ def run_probe(
         normal = scene.start_anchors[limb.name].normal
         target = data.site_xpos[site] + RETRACT_M * normal
         rot = data.site_xmat[site].reshape(3, 3)
-        q = LimbIK(limb).solve_one(base_R.T @ (target - base_p), base_R.T @ rot, q0[6 * k : 6 * k + 6])
+        q = LimbIK(limb).solve_one(
+            base_R.T @ (target - base_p), base_R.T @ rot, q0[6 * k : 6 * k + 6]
+        )
         if q is not None:
             q1[6 * k : 6 * k + 6] = q
     dt = float(model.opt.timestep)
@@ -236,8 +247,12 @@ def run_probe(
 def probe_margin(case: ProbeCase, settings: MonitorSettings, robot: RobotSpec) -> float:
     """The monitor's margin [N] of the wrench the probe's contacts must supply."""
     wrench_set = stance_wrench_set(
-        case.points, case.normals, np.ones(len(case.points), dtype=bool), case.com,
-        robot, settings,
+        case.points,
+        case.normals,
+        np.ones(len(case.points), dtype=bool),
+        case.com,
+        robot,
+        settings,
     )
     return float(wrench_set.fast_margin(case.required_wrench))
 
@@ -271,22 +286,140 @@ def evaluate(
     }
 
 
-#: Calibration grid: effective patch moment [N m] and derating [-] candidates.
+#: Calibration grid of the ``gripper`` model: effective patch moment [N m] and derating [-].
 PATCH_GRID_NM = (0.0, 10.0, 20.0, 40.0, 60.0, 80.0, 120.0, 160.0, 240.0)
 DERATING_GRID = tuple(round(0.1 * k, 1) for k in range(1, 11))
-#: Largest false-safe rate a calibration may accept (for each stance size).
+#: Calibration grid of the ``compliant`` model: the limbs' rotational over tangential
+#: stiffness [m^2] and normal over tangential stiffness [-] (the computed-torque limbs
+#: measure about 0.05 m^2 and 7-25 at their grippers, less in series with the soft
+#: contact: docs/wrench.md), and a gripper's effective friction [-], tipping moment [N m]
+#: and torsion arm [m] (one gripper alone on a free carrier: 0.22 in shear at its centre,
+#: 4 N m, 9 N m of torsion at 260 N = 0.036 m).
+MOMENT_STIFFNESS_GRID_M2 = (0.01, 0.02, 0.05, 0.1)
+NORMAL_STIFFNESS_GRID = (2.0, 5.0, 10.0, 20.0)
+FRICTION_GRID = tuple(round(0.05 * k, 2) for k in range(4, 21))
+TIPPING_GRID_NM = (5.0, 10.0, 15.0, 20.0, 30.0, 40.0, 50.0, 60.0, 80.0, 100.0, 150.0)
+TORSION_ARM_GRID_M = (0.02, 0.03, 0.04, 0.05, 0.06, 0.08, 0.1)
+#: Largest false-safe rate a calibration may accept (overall and for each stance size).
 MAX_FALSE_SAFE = 0.02
 #: How much worse a false "safe" verdict (a detachment the monitor missed) counts than a
 #: false alarm in the calibration's cost (the targets: <= 2 % against <= 5 %).
 FALSE_SAFE_WEIGHT = 3.0
+#: The compliant model's calibration maximizes agreement (a missed detachment costs as
+#: much as a false alarm) with at most half the target's false safes (overall and for each
+#: stance size), a margin for probe sets it was not fitted on: leave-one-set-out over the
+#: fitting sets chose this over the gripper model's 3x weight (docs/wrench.md).
+COMPLIANT_MAX_FALSE_SAFE = 0.01
+COMPLIANT_FALSE_SAFE_WEIGHT = 1.0
 
 
-def calibrate(cases: list[ProbeCase], robot: RobotSpec) -> MonitorSettings:
+def calibrate(
+    cases: list[ProbeCase], robot: RobotSpec, contact_model: str = "compliant"
+) -> MonitorSettings:
     """:func:`calibrate_many` of one robot's probes."""
-    return calibrate_many([(robot, cases)])
+    return calibrate_many([(robot, cases)], contact_model)
 
 
-def calibrate_many(runs: list[tuple[RobotSpec, list[ProbeCase]]]) -> MonitorSettings:
+def calibrate_many(
+    runs: list[tuple[RobotSpec, list[ProbeCase]]], contact_model: str = "compliant"
+) -> MonitorSettings:
+    """Fit the monitor's ``compliant`` (:func:`calibrate_compliant`) or ``gripper``
+    (:func:`calibrate_gripper`) model to probe outcomes.
+
+    Raises:
+        ConfigError: a model with nothing to fit (``point``) or an unknown one.
+        ValueError: no candidate meets the false-safe limit.
+    """
+    if contact_model == "compliant":
+        return calibrate_compliant(runs)
+    if contact_model == "gripper":
+        return calibrate_gripper(runs)
+    raise ConfigError(
+        "contact_model", f"only compliant and gripper are calibrated, not {contact_model!r}"
+    )
+
+
+def _misclassified(inside: np.ndarray, let_go: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """False alarms and missed detachments of verdicts (..., n) against outcomes (n,)."""
+    return (~inside & ~let_go).sum(axis=-1), (inside & let_go).sum(axis=-1)
+
+
+def calibrate_compliant(
+    runs: list[tuple[RobotSpec, list[ProbeCase]]],
+    max_false_safe: float = COMPLIANT_MAX_FALSE_SAFE,
+    false_safe_weight: float = COMPLIANT_FALSE_SAFE_WEIGHT,
+) -> MonitorSettings:
+    """Fit the compliant model: one gripper capacity and one load sharing for every stance.
+
+    For each load sharing of :data:`MOMENT_STIFFNESS_GRID_M2` x :data:`NORMAL_STIFFNESS_GRID`
+    the probes' loads are shared out once; a probe is "inside" for a capacity iff every
+    gripper holds its share (:func:`~microgait.wrench.compliant_set.required_capacity`:
+    the pull within the robot's grasp force, friction, tipping and torsion at least what
+    the share needs), so the whole capacity grid (:data:`FRICTION_GRID` x
+    :data:`TIPPING_GRID_NM` x :data:`TORSION_ARM_GRID_M`) is decided at once. It minimizes
+    false alarms + :data:`FALSE_SAFE_WEIGHT` x missed detachments, with at most
+    :data:`MAX_FALSE_SAFE` false safes overall and for each stance size; ties go to the
+    larger capacities (the least conservative set the data allow), then to the first
+    sharing of the grids. The threshold stays at the set's boundary (0 N).
+
+    Raises:
+        ValueError: no candidate meets the false-safe limit.
+    """
+    cases = [(robot, c) for robot, robot_cases in runs for c in robot_cases]
+    let_go = np.array([c.let_go for _, c in cases], dtype=bool)
+    sizes = np.array([MonitorSettings.column(len(c.holding)) for _, c in cases])
+    groups = [sizes == k for k in np.unique(sizes)]
+    mu = np.array(FRICTION_GRID)[:, None, None, None]
+    tip = np.array(TIPPING_GRID_NM)[None, :, None, None]
+    tor = np.array(TORSION_ARM_GRID_M)[None, None, :, None]
+    best: tuple | None = None
+    for l2 in MOMENT_STIFFNESS_GRID_M2:
+        for kappa in NORMAL_STIFFNESS_GRID:
+            sharing = LoadSharing(l2, kappa)
+            need = np.array([_required(robot, c, sharing) for robot, c in cases]).T  # (4, n)
+            inside = (need[0] <= 1.0) & (need[1] <= mu) & (need[2] <= tip) & (need[3] <= tor)
+            alarms, missed = _misclassified(inside, let_go)
+            allowed = missed <= max_false_safe * len(cases)
+            for group in groups:
+                group_missed = _misclassified(inside[..., group], let_go[group])[1]
+                allowed &= group_missed <= max_false_safe * group.sum()
+            cost = np.where(allowed, alarms + false_safe_weight * missed, np.inf)
+            if not np.isfinite(cost.min()):
+                continue
+            for i, j, k in zip(*np.nonzero(cost == cost.min()), strict=True):
+                key = (-cost[i, j, k], FRICTION_GRID[i], TIPPING_GRID_NM[j], TORSION_ARM_GRID_M[k])
+                if best is None or key > best[0]:
+                    best = (key, l2, kappa)
+    if best is None:
+        raise ValueError("no compliant calibration meets the false-safe limit")
+    (_, friction, tipping, torsion), l2, kappa = best
+    return MonitorSettings(
+        "compliant",
+        threshold_n=0.0,
+        friction=friction,
+        tipping_moment_nm=tipping,
+        torsion_arm_m=torsion,
+        moment_stiffness_m2=l2,
+        normal_stiffness_ratio=kappa,
+    )
+
+
+def _required(robot: RobotSpec, case: ProbeCase, sharing: LoadSharing) -> np.ndarray:
+    """(4,) what a probe's stance needs to hold its load under ``sharing``: the largest
+    pull over the grasp force, friction, tipping and torsion any of its grippers needs."""
+    grasp = robot.gripper.grasp_force_n
+    # the capacity does not change the shares: any valid one will do
+    stance = CompliantStanceSet(
+        case.points,
+        case.normals,
+        GripperCapacity(grasp, 0.0, 0.0, 0.0),
+        sharing,
+        reference=case.com,
+    )
+    return required_capacity(stance.gripper_loads(case.required_wrench), grasp).max(axis=0)
+
+
+def calibrate_gripper(runs: list[tuple[RobotSpec, list[ProbeCase]]]) -> MonitorSettings:
     """Fit the gripper model to probe outcomes, separately for 2, 3 and 4 grasps.
 
     For each stance size, over :data:`PATCH_GRID_NM` x :data:`DERATING_GRID` squared
@@ -304,17 +437,26 @@ def calibrate_many(runs: list[tuple[RobotSpec, list[ProbeCase]]]) -> MonitorSett
     for robot, robot_cases in runs:
         for c in robot_cases:
             ws = stance_wrench_set(
-                c.points, c.normals, np.ones(len(c.points), dtype=bool), c.com, robot,
+                c.points,
+                c.normals,
+                np.ones(len(c.points), dtype=bool),
+                c.com,
+                robot,
                 MonitorSettings("gripper"),
             )
             t = ws._default_table
             w = c.required_wrench.copy()
             w[3:] /= t.characteristic_length_m
             moment = np.linalg.norm(t.directions[:, 3:], axis=1) * len(c.points)
-            rows.setdefault(MonitorSettings.column(len(c.holding)), []).append((
-                t.support, moment / t.characteristic_length_m, t.directions[:, :3] @ w[:3],
-                t.directions[:, 3:] @ w[3:], c.let_go,
-            ))
+            rows.setdefault(MonitorSettings.column(len(c.holding)), []).append(
+                (
+                    t.support,
+                    moment / t.characteristic_length_m,
+                    t.directions[:, :3] @ w[:3],
+                    t.directions[:, 3:] @ w[3:],
+                    c.let_go,
+                )
+            )
     moments, forces, torques = [0.0, 0.0, 0.0], [1.0, 1.0, 1.0], [1.0, 1.0, 1.0]
     for k, group in rows.items():
         let_go = np.array([r[4] for r in group])
@@ -322,10 +464,12 @@ def calibrate_many(runs: list[tuple[RobotSpec, list[ProbeCase]]]) -> MonitorSett
         for m_patch in PATCH_GRID_NM:
             for kf in DERATING_GRID:
                 for kt in DERATING_GRID:
-                    inside = np.array([
-                        np.min(h + m_patch * tn - pf / kf - pt / kt) >= 0.0
-                        for h, tn, pf, pt, _ in group
-                    ])
+                    inside = np.array(
+                        [
+                            np.min(h + m_patch * tn - pf / kf - pt / kt) >= 0.0
+                            for h, tn, pf, pt, _ in group
+                        ]
+                    )
                     false_safe = float(np.mean(inside & let_go))
                     if false_safe > MAX_FALSE_SAFE:
                         continue
@@ -341,8 +485,14 @@ def calibrate_many(runs: list[tuple[RobotSpec, list[ProbeCase]]]) -> MonitorSett
     return MonitorSettings("gripper", tuple(moments), tuple(forces), tuple(torques), 0.0)  # type: ignore[arg-type]
 
 
-def run_probes(robot: RobotSpec, n: int, seed: int, workers: int = 1,
-               gait: GaitParams | None = None, hold_s: float = HOLD_S) -> list[ProbeCase]:
+def run_probes(
+    robot: RobotSpec,
+    n: int,
+    seed: int,
+    workers: int = 1,
+    gait: GaitParams | None = None,
+    hold_s: float = HOLD_S,
+) -> list[ProbeCase]:
     """Probes ``0..n-1`` of probe set ``seed`` (in ``workers`` processes)."""
     if workers <= 1:
         return [run_probe(robot, i, seed, gait, hold_s) for i in range(n)]
@@ -353,7 +503,9 @@ def run_probes(robot: RobotSpec, n: int, seed: int, workers: int = 1,
     from microgait._process import die_with_driver  # workers end with the driver
 
     with cf.ProcessPoolExecutor(
-        workers, mp_context=mp.get_context("spawn"), initializer=die_with_driver,
+        workers,
+        mp_context=mp.get_context("spawn"),
+        initializer=die_with_driver,
         initargs=(os.getpid(),),
     ) as pool:
         return list(
@@ -361,8 +513,9 @@ def run_probes(robot: RobotSpec, n: int, seed: int, workers: int = 1,
         )
 
 
-def calibration_plot(cases: list[ProbeCase], margins: list[float] | np.ndarray,
-                     threshold_n: float, path: str) -> None:
+def calibration_plot(
+    cases: list[ProbeCase], margins: list[float] | np.ndarray, threshold_n: float, path: str
+) -> None:
     """Margin of every probe against its outcome, by number of grasps."""
     margins = np.asarray(margins, dtype=float)
     import matplotlib
@@ -378,8 +531,14 @@ def calibration_plot(cases: list[ProbeCase], margins: list[float] | np.ndarray,
         for outcome, colour in ((False, "tab:blue"), (True, "tab:red")):
             sel = (grasps == g) & (let_go == outcome)
             if sel.any():
-                ax.scatter(loads[sel], margins[sel], marker=marker, c=colour, s=18,
-                           label=f"{g} grasps, {'let go' if outcome else 'held'}")
+                ax.scatter(
+                    loads[sel],
+                    margins[sel],
+                    marker=marker,
+                    c=colour,
+                    s=18,
+                    label=f"{g} grasps, {'let go' if outcome else 'held'}",
+                )
     ax.axhline(-threshold_n, color="k", lw=1, ls="--", label="monitor threshold")
     ax.set_xscale("log")
     ax.set_yscale("symlog", linthresh=50.0)

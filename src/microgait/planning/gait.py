@@ -62,13 +62,14 @@ MONITOR_THRESHOLD_N = 0.0
 MONITOR_WINDOW_S = 0.5
 #: The compliant-sharing monitor set (``MonitorSettings.contact_model = "compliant"``,
 #: wrench/compliant_set.py), fitted on probe sets 1, 2, 6 and 7 (docs/wrench.md): an
-#: engaged gripper's effective friction [-], tipping and torsion moment capacities [N m]
-#: (its pull limit is the robot's 260 N), and the limbs' rotational over tangential
-#: [m^2] and normal over tangential [-] stiffness that share the load.
+#: engaged gripper's effective friction [-], tipping moment capacity [N m] and torsion
+#: arm [m] (torsion capacity per newton of normal force; its pull limit is the robot's
+#: 260 N), and the limbs' rotational over tangential [m^2] and normal over tangential [-]
+#: stiffness that share the load.
 MONITOR_FRICTION = 0.4
 MONITOR_TIPPING_MOMENT_NM = 50.0
-MONITOR_TORSION_MOMENT_NM = 10.0
-MONITOR_MOMENT_STIFFNESS_M2 = 0.05
+MONITOR_TORSION_ARM_M = 0.05
+MONITOR_MOMENT_STIFFNESS_M2 = 0.01
 MONITOR_NORMAL_STIFFNESS_RATIO = 5.0
 
 # Numbers are strict: a bool or a string ("0.5") is a wrong type, not a number.
