@@ -54,7 +54,10 @@ def _wrap(owner, name: str, label: str, acc: collections.Counter) -> None:
 def sections(robot: str, condition: str, course: int, traversal_m: float, compiled: bool):
     acc: collections.Counter = collections.Counter()
     runner = TrialRunner(
-        load_robot(robot), course, condition_params(condition), condition,
+        load_robot(robot),
+        course,
+        condition_params(condition),
+        condition,
         TrialOptions(traversal_m=traversal_m, compiled_loop=compiled),
     )
     for path, name, label in PARTS:
@@ -68,9 +71,7 @@ def sections(robot: str, condition: str, course: int, traversal_m: float, compil
         trial_module.rebase = rebase
     wall = time.perf_counter() - t
     top = sum(v for k, v in acc.items() if not k.startswith(" "))
-    per_step = {
-        label: acc[label] / result.sim_steps * 1e6 for _, _, label in PARTS if label in acc
-    }
+    per_step = {label: acc[label] / result.sim_steps * 1e6 for _, _, label in PARTS if label in acc}
     per_step["rest (the loop's Python around the parts)"] = (wall - top) / result.sim_steps * 1e6
     return wall / result.sim_steps * 1e6, result.sim_steps, per_step
 

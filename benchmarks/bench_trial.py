@@ -1,6 +1,6 @@
 """Trial-level benchmark (same as `microgait bench --json`): step costs, planning, throughput.
 
-    python benchmarks/bench_trial.py [--robot ypp] [--repeats 3]
+python benchmarks/bench_trial.py [--robot ypp] [--repeats 3]
 """
 
 from __future__ import annotations

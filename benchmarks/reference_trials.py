@@ -43,7 +43,10 @@ def run_reference() -> dict[str, Any]:
     out: dict[str, Any] = {}
     for robot, condition, course, metres, compiled, every in TRIALS:
         runner = TrialRunner(
-            load_robot(robot), course, condition_params(condition), condition,
+            load_robot(robot),
+            course,
+            condition_params(condition),
+            condition,
             TrialOptions(traversal_m=metres, compiled_loop=compiled, record_every=every),
         )
         result = runner.run().to_dict()
@@ -68,8 +71,12 @@ def _rows(runner: TrialRunner) -> list:
     return [
         (t, d, v, *w, m, *h)
         for t, d, v, w, m, h in zip(
-            series["time"], series["distance"], series["speed"], series["wholebody_wrench"],
-            series["margin"], series["holding"],
+            series["time"],
+            series["distance"],
+            series["speed"],
+            series["wholebody_wrench"],
+            series["margin"],
+            series["holding"],
         )
     ]
 

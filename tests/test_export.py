@@ -142,7 +142,9 @@ def test_urdf_limits_match_the_spec(pin, robot_name: str, tmp_path: Path) -> Non
             v = pin_model.idx_vs[pin_model.getJointId(f"{limb.name}_j{i}")]
             np.testing.assert_allclose(
                 [pin_model.lowerPositionLimit[q], pin_model.upperPositionLimit[q]],
-                np.radians(joint.range_deg), rtol=0, atol=1e-15,
+                np.radians(joint.range_deg),
+                rtol=0,
+                atol=1e-15,
             )
             assert pin_model.velocityLimit[v] == joint.velocity_limit_rad_s
             assert pin_model.effortLimit[v] == joint.torque_limit_nm
@@ -200,14 +202,30 @@ def test_export_mjcf_writes_the_robot_model(tmp_path: Path) -> None:
     loaded = mujoco.MjModel.from_xml_path(str(out))
     model = robot_model_spec(load_robot("rpp")).compile()
     assert (loaded.nbody, loaded.njnt, loaded.nu, loaded.nsensor) == (
-        model.nbody, model.njnt, model.nu, model.nsensor,
+        model.nbody,
+        model.njnt,
+        model.nu,
+        model.nsensor,
     )
     # full precision: the file compiles to the model microgait simulates (MjSpec.to_xml
     # alone prints 6 digits: inertias 3e-5 off, joint ranges 5e-6 rad)
-    for field in ("body_pos", "body_quat", "body_ipos", "body_iquat", "body_mass",
-                  "body_inertia", "jnt_range", "jnt_axis", "dof_armature", "geom_size",
-                  "geom_pos", "site_pos", "actuator_ctrlrange", "actuator_forcerange",
-                  "actuator_gainprm"):
+    for field in (
+        "body_pos",
+        "body_quat",
+        "body_ipos",
+        "body_iquat",
+        "body_mass",
+        "body_inertia",
+        "jnt_range",
+        "jnt_axis",
+        "dof_armature",
+        "geom_size",
+        "geom_pos",
+        "site_pos",
+        "actuator_ctrlrange",
+        "actuator_forcerange",
+        "actuator_gainprm",
+    ):
         np.testing.assert_allclose(
             getattr(loaded, field), getattr(model, field), rtol=0, atol=1e-15, err_msg=field
         )

@@ -31,8 +31,13 @@ def _with_grasp_force(force_n: float):
 
 @pytest.mark.slow
 def test_an_overloaded_wrench_stops_the_trial() -> None:
-    result = run_trial(_with_grasp_force(60.0), 0, condition_params("baseline"), "weak",
-                       TrialOptions(traversal_m=2.0))
+    result = run_trial(
+        _with_grasp_force(60.0),
+        0,
+        condition_params("baseline"),
+        "weak",
+        TrialOptions(traversal_m=2.0),
+    )
     assert result.failure_reason == "wrench_infeasible"
     assert result.min_wrench_margin_n < -result.wrench_threshold_n
     assert result.time_outside_set_s > 0.0
@@ -41,8 +46,13 @@ def test_an_overloaded_wrench_stops_the_trial() -> None:
 
 @pytest.mark.slow
 def test_a_grasp_lets_go_in_the_physics() -> None:
-    result = run_trial(_with_grasp_force(15.0), 0, condition_params("baseline", MONITOR_OFF),
-                       "weak", TrialOptions(traversal_m=2.0))
+    result = run_trial(
+        _with_grasp_force(15.0),
+        0,
+        condition_params("baseline", MONITOR_OFF),
+        "weak",
+        TrialOptions(traversal_m=2.0),
+    )
     assert result.failure_reason == "grasp_lost"
     assert "detached" in result.failure_detail
 
@@ -81,7 +91,9 @@ def test_a_rail_the_limb_does_not_grasp_is_a_rail_collision() -> None:
 
 def test_limbs_collide_only_when_asked() -> None:
     on = TrialRunner(load_robot("ypp"), 0, condition_params("baseline"), "x")
-    off = TrialRunner(load_robot("ypp"), 0, condition_params("baseline", {"limb_collisions": False}), "x")
+    off = TrialRunner(
+        load_robot("ypp"), 0, condition_params("baseline", {"limb_collisions": False}), "x"
+    )
     assert on.collisions.enabled and not off.collisions.enabled
     assert on.model.ngeom > off.model.ngeom
     # collision geoms carry no mass: the dynamics are those of the same robot

@@ -64,7 +64,9 @@ def test_joint_limits_are_honoured_not_clipped() -> None:
 def test_near_singularity_is_flagged() -> None:
     limb = load_robot("ypp").limbs[0]
     ik = LimbIK(limb)
-    q = np.array([0.0, -0.5, np.radians(6.0), 0.0, np.radians(89.5), 0.0])  # wrist gimbal + straight knee
+    q = np.array(
+        [0.0, -0.5, np.radians(6.0), 0.0, np.radians(89.5), 0.0]
+    )  # wrist gimbal + straight knee
     p, R = ik.kin.forward(q)
     result = ik.solve(p, R, q_ref=q)
     assert result.ok and result.near_singular

@@ -172,7 +172,7 @@ def test_batched_scores_match_the_reference_and_pick_the_same_order(cases) -> No
 
 
 def test_stride_score_matches_the_reference(cases) -> None:
-    for scorer, args, plan, stance in cases:
+    for scorer, _args, plan, stance in cases:
         stride = (plan.schedule, stance, plan.targets, plan.base, plan.swings)
         score, configs = scorer.stride_score(*stride)
         reference = _reference_configurations(scorer, *stride)

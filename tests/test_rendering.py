@@ -31,14 +31,23 @@ TRIAL = ["trial", "--robot", "ypp", "--course-seed", "0", "--strides", "1"]
 
 
 def _headless_env(**extra: str) -> dict[str, str]:
-    env = {k: v for k, v in os.environ.items()
-           if k not in ("DISPLAY", "WAYLAND_DISPLAY", "MUJOCO_GL", "PYOPENGL_PLATFORM")}
+    env = {
+        k: v
+        for k, v in os.environ.items()
+        if k not in ("DISPLAY", "WAYLAND_DISPLAY", "MUJOCO_GL", "PYOPENGL_PLATFORM")
+    }
     return {**env, **extra}
 
 
 def _python(code: str, env: dict[str, str]) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          timeout=120, env=env, check=False)
+    return subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=env,
+        check=False,
+    )
 
 
 # -- the back end ---------------------------------------------------------------------------
@@ -98,9 +107,11 @@ def test_importing_microgait_makes_headless_rendering_work() -> None:
 
 
 def test_mujoco_imported_first_is_left_alone_and_explained() -> None:
-    code = ("import mujoco, os, microgait\nfrom microgait import _gl\n"
-            "print(os.environ.get('MUJOCO_GL'), _gl.MUJOCO_IMPORTED_FIRST)\n"
-            "print(_gl.missing_backend_message(RuntimeError('no context')))")
+    code = (
+        "import mujoco, os, microgait\nfrom microgait import _gl\n"
+        "print(os.environ.get('MUJOCO_GL'), _gl.MUJOCO_IMPORTED_FIRST)\n"
+        "print(_gl.missing_backend_message(RuntimeError('no context')))"
+    )
     result = _python(code, _headless_env())
     first, message = result.stdout.splitlines()
     assert first == "None True"
@@ -154,10 +165,14 @@ def test_view_without_a_display_is_one_line(monkeypatch: pytest.MonkeyPatch, dis
 # -- what the video shows --------------------------------------------------------------------
 def test_gripper_states_follow_adhesion_and_touch() -> None:
     index = SimpleNamespace(n_limbs=4, adhesion=np.arange(4), touch_adr=np.arange(4))
-    data = SimpleNamespace(ctrl=np.array([1.0, 1.0, 0.0, 0.0]),
-                           sensordata=np.array([3.0, 0.0, 2.0, 0.0]))
+    data = SimpleNamespace(
+        ctrl=np.array([1.0, 1.0, 0.0, 0.0]), sensordata=np.array([3.0, 0.0, 2.0, 0.0])
+    )
     assert gripper_states(data, index) == [
-        GripperShown.HOLD, GripperShown.GRASP, GripperShown.RELEASE, GripperShown.SWING,
+        GripperShown.HOLD,
+        GripperShown.GRASP,
+        GripperShown.RELEASE,
+        GripperShown.SWING,
     ]
 
 

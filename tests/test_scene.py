@@ -8,8 +8,8 @@ import pytest
 from scene_cache import cached_scene
 
 from microgait.control.computed_torque import ComputedTorqueController, step_controlled
-from microgait.kinematics.ik import LimbIK
 from microgait.execution.grasp_probe import pull_test
+from microgait.kinematics.ik import LimbIK
 from microgait.robots import BUILTIN_ROBOTS, load_robot
 from microgait.robots.mjcf import robot_model_spec
 
@@ -58,7 +58,9 @@ def test_grasp_holds_below_and_lets_go_at_its_capacity() -> None:
 
 def test_half_grasp_command_halves_the_capacity() -> None:
     robot = load_robot("ypp")
-    released = pull_test(robot, start_force_n=80.0, end_force_n=200.0, rate_n_per_s=20.0, grasp_ctrl=0.5)
+    released = pull_test(
+        robot, start_force_n=80.0, end_force_n=200.0, rate_n_per_s=20.0, grasp_ctrl=0.5
+    )
     assert released.release_force_n is not None
     assert 115.0 < released.release_force_n < 145.0
 
@@ -113,10 +115,14 @@ def test_handrails_are_world_geoms_at_their_anchors() -> None:
         geom = model.geom(f"rail_{anchor.pair}_{anchor.side}")
         assert geom.bodyid[0] == 0  # the world body: no body per rail
         np.testing.assert_allclose(geom.size, half)
-        np.testing.assert_allclose(data.geom_xmat[geom.id].reshape(3, 3), anchor.rotation, atol=1e-12)
+        np.testing.assert_allclose(
+            data.geom_xmat[geom.id].reshape(3, 3), anchor.rotation, atol=1e-12
+        )
         # the anchor is the centre of the rail's top face
         top = data.geom_xpos[geom.id] + anchor.normal * half[2]
         np.testing.assert_allclose(top, anchor.position, atol=1e-12)
-        np.testing.assert_allclose(data.site_xpos[model.site(f"anchor_{anchor.id}").id], anchor.position, atol=1e-12)
+        np.testing.assert_allclose(
+            data.site_xpos[model.site(f"anchor_{anchor.id}").id], anchor.position, atol=1e-12
+        )
     # the course adds no bodies: the world has exactly the robot model's bodies
     assert model.nbody == robot_model_spec(scene.robot).compile().nbody

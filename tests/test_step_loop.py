@@ -47,7 +47,10 @@ def test_warning_counters_read_through_the_offset() -> None:
 def _run(robot: str, condition: str, course: int, compiled: bool):
     log: list = []
     runner = TrialRunner(
-        load_robot(robot), course, condition_params(condition), condition,
+        load_robot(robot),
+        course,
+        condition_params(condition),
+        condition,
         TrialOptions(traversal_m=0.6, compiled_loop=compiled, ctrl_log=log),
     )
     assert (runner._loop is not None) == compiled
@@ -55,9 +58,7 @@ def _run(robot: str, condition: str, course: int, compiled: bool):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(
-    "robot, condition, course", [("ypp", "baseline", 3), ("rpp", "trot", 11)]
-)
+@pytest.mark.parametrize("robot, condition, course", [("ypp", "baseline", 3), ("rpp", "trot", 11)])
 def test_compiled_and_python_loops_give_the_same_trial_bitwise(robot, condition, course) -> None:
     fast, fast_ctrl = _run(robot, condition, course, compiled=True)
     slow, slow_ctrl = _run(robot, condition, course, compiled=False)
@@ -86,8 +87,9 @@ def test_no_jit_environment_variable_selects_the_python_loop() -> None:
         "print(r._loop is None, r.run().outcome)"
     )
     env = dict(os.environ, MICROGAIT_NO_JIT="1")
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
-                         text=True, check=True).stdout.split("\n")
+    out = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
+    ).stdout.split("\n")
     assert out[0] == "False disabled by MICROGAIT_NO_JIT"
     assert out[1] == "True completed_strides"
 

@@ -19,7 +19,10 @@ from microgait.robots import load_robot
 @pytest.mark.parametrize("robot_name", ["ypp", "rpp"])
 def test_short_traversal_succeeds(robot_name: str) -> None:
     result = run_trial(
-        load_robot(robot_name), 5, condition_params("baseline"), "baseline",
+        load_robot(robot_name),
+        5,
+        condition_params("baseline"),
+        "baseline",
         TrialOptions(traversal_m=1.5),
     )
     assert result.success, result.failure_detail
@@ -38,15 +41,42 @@ def test_short_traversal_succeeds(robot_name: str) -> None:
 @pytest.mark.slow
 def test_cli_trial_json() -> None:
     out = subprocess.run(
-        [sys.executable, "-m", "microgait.cli", "trial", "--robot", "rpp", "--course-seed", "1",
-         "--strides", "1", "--json", "--set", "swing_speed_limit_m_s=0.8"],
-        capture_output=True, text=True, timeout=300,
+        [
+            sys.executable,
+            "-m",
+            "microgait.cli",
+            "trial",
+            "--robot",
+            "rpp",
+            "--course-seed",
+            "1",
+            "--strides",
+            "1",
+            "--json",
+            "--set",
+            "swing_speed_limit_m_s=0.8",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
     )
     assert out.returncode == 0, out.stderr
     data = json.loads(out.stdout)
-    for key in ("robot", "condition", "course_seed", "success", "failure_reason", "distance_m",
-                "traversal_time_s", "strides", "sim_steps", "wall_time_s", "params", "versions",
-                "metrics"):
+    for key in (
+        "robot",
+        "condition",
+        "course_seed",
+        "success",
+        "failure_reason",
+        "distance_m",
+        "traversal_time_s",
+        "strides",
+        "sim_steps",
+        "wall_time_s",
+        "params",
+        "versions",
+        "metrics",
+    ):
         assert key in data
     assert data["outcome"] == "completed_strides" and not data["success"]
     assert data["failure_reason"] is None and data["strides"] == 1

@@ -35,7 +35,9 @@ def die_with_driver(driver_pid: int) -> None:
     if not _parent_alive(parent_pid, driver_pid):  # the driver died before prctl
         os._exit(ORPHAN_EXIT_CODE)
     threading.Thread(
-        target=_watch_driver, args=(parent_pid, driver_pid), name="microgait-driver-watch",
+        target=_watch_driver,
+        args=(parent_pid, driver_pid),
+        name="microgait-driver-watch",
         daemon=True,
     ).start()
 

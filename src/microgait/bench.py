@@ -66,8 +66,12 @@ def _replay(model: mujoco.MjModel, home: np.ndarray, ctrl: np.ndarray, contacts:
 def _job(robot: str, seed: int) -> dict[str, Any]:
     spec = load_robot(robot)
     return {
-        "robot_name": robot, "robot": spec.to_dict(), "condition": "baseline",
-        "params": condition_params("baseline").to_dict(), "course_seed": seed, "study_seed": 0,
+        "robot_name": robot,
+        "robot": spec.to_dict(),
+        "condition": "baseline",
+        "params": condition_params("baseline").to_dict(),
+        "course_seed": seed,
+        "study_seed": 0,
         "traversal_m": BENCH_TRAVERSAL_M,
     }
 
@@ -142,28 +146,33 @@ def run_bench(
     trial_us, bare_us, free_us, plan_ms, score_ms, steps_per_m = [], [], [], [], [], []
     for r in range(repeats):
         log: list[np.ndarray] = []
-        runner = TrialRunner(load_robot(robot), r, gait, "baseline",
-                             TrialOptions(traversal_m=BENCH_TRAVERSAL_M, ctrl_log=log))
+        runner = TrialRunner(
+            load_robot(robot),
+            r,
+            gait,
+            "baseline",
+            TrialOptions(traversal_m=BENCH_TRAVERSAL_M, ctrl_log=log),
+        )
         home = runner.data.qpos.copy()
         planner = runner.planner
         scores_fn = planner.scorer.scores
 
-        def timed_scores(*args, _fn=scores_fn):
+        def timed_scores(*args: Any, _fn: Any = scores_fn) -> Any:
             t = time.perf_counter()
             out = _fn(*args)
             score_ms.append((time.perf_counter() - t) * 1e3)
             return out
 
-        planner.scorer.scores = timed_scores
+        setattr(planner.scorer, "scores", timed_scores)  # time the scoring in place
         plan_fn = planner.plan
 
-        def timed_plan(stance, deadline=None, _fn=plan_fn):
+        def timed_plan(stance: Any, deadline: float | None = None, _fn: Any = plan_fn) -> Any:
             t = time.perf_counter()
             out = _fn(stance, deadline)
             plan_ms.append((time.perf_counter() - t) * 1e3)
             return out
 
-        planner.plan = timed_plan
+        setattr(planner, "plan", timed_plan)
         result = runner.run()
         trial_us.append(result.wall_time_s / max(result.sim_steps, 1) * 1e6)
         steps_per_m.append(result.sim_steps / max(result.distance_m, 1e-9))
@@ -172,7 +181,9 @@ def run_bench(
         free_us.append(_replay(runner.model, home, ctrl, contacts=False) * 1e6)
     out: dict[str, Any] = {
         "robot": robot,
-        "step_loop": "compiled" if kernel.available() else f"python ({kernel.unavailable_reason()})",
+        "step_loop": "compiled"
+        if kernel.available()
+        else f"python ({kernel.unavailable_reason()})",
         "bare_step_us": _stats(bare_us),
         "contact_free_step_us": _stats(free_us),
         "trial_step_us": _stats(trial_us),
@@ -184,7 +195,18 @@ def run_bench(
             [3600.0 / (t * 1e-6 * s * 10.0) for t, s in zip(trial_us, steps_per_m)]
         ),
         "planning_share": _stats(
-            [sum(plan_ms) / 1e3 / (statistics.mean(trial_us) * 1e-6 * sum(steps_per_m) / len(steps_per_m) * BENCH_TRAVERSAL_M * repeats)]
+            [
+                sum(plan_ms)
+                / 1e3
+                / (
+                    statistics.mean(trial_us)
+                    * 1e-6
+                    * sum(steps_per_m)
+                    / len(steps_per_m)
+                    * BENCH_TRAVERSAL_M
+                    * repeats
+                )
+            ]
         ),
     }
     if parallel and (os.cpu_count() or 1) >= 2:
@@ -201,7 +223,9 @@ def format_bench(result: dict[str, Any]) -> str:
     lines = [f"microgait bench ({result['robot']}, medians [min, max])"]
     for key, value in result.items():
         if isinstance(value, dict):
-            lines.append(f"  {key:<22} {value['median']:10.3f}   [{value['min']:.3f}, {value['max']:.3f}]")
+            lines.append(
+                f"  {key:<22} {value['median']:10.3f}   [{value['min']:.3f}, {value['max']:.3f}]"
+            )
         elif isinstance(value, float):
             lines.append(f"  {key:<22} {value:10.3f}")
         elif key == "step_loop":

@@ -15,7 +15,7 @@ _STUDY_TESTS = str(Path(__file__).resolve().parents[1] / "study")
 if _STUDY_TESTS not in sys.path:
     sys.path.insert(0, _STUDY_TESTS)
 
-from study_fakes import fake_trial, raising_trial
+from study_fakes import fake_trial, raising_trial  # noqa: E402 (after the path setup)
 
 __all__ = ["dies_once_trial", "fake_trial", "raising_trial"]
 

@@ -253,7 +253,7 @@ def test_bad_scheduler_addresses(text: str) -> None:
 
 def test_unreachable_scheduler_is_config_error() -> None:
     executor = DaskExecutor(scheduler=f"tcp://{LOOPBACK}:9", connect_timeout_s=0.5)
-    with pytest.raises(ConfigError, match="--scheduler: cannot connect to tcp://127.0.0.1:9"):
+    with pytest.raises(ConfigError, match=r"--scheduler: cannot connect to tcp://127\.0\.0\.1:9"):
         executor.start()
 
 

@@ -56,7 +56,7 @@ def _world_ee(runner, k, q, base_p, base_R):
 
 
 def _step_in_stage(feedback, calls, k, stages):
-    times, stage_of, _, _ = feedback._samples[k]
+    _, stage_of, _, _ = feedback._samples[k]
     for s in sorted(calls):
         if k in calls[s] and int(stage_of[s // SWING_FEEDBACK_FINE]) in stages:
             return s
@@ -122,7 +122,9 @@ def test_an_untouched_gripper_searches_into_the_rail_in_the_grasp_stage(stride):
         touching[k] = touching_k
         cols = slice(6 * k, 6 * k + 6)
         feedback.update(q_des, s, [k], base_p, base_R, touching)
-        touch_states[touching_k] = _world_ee(runner, k, q_des[s, cols] + correction[cols], base_p, base_R)
+        touch_states[touching_k] = _world_ee(
+            runner, k, q_des[s, cols] + correction[cols], base_p, base_R
+        )
     local_t, _, positions, rotations = feedback._samples[k]
     i = s // SWING_FEEDBACK_FINE
     st = plan.swings[runner.limb_names[k]].stage_times
@@ -135,7 +137,7 @@ def test_an_untouched_gripper_searches_into_the_rail_in_the_grasp_stage(stride):
 
 
 def test_bake_in_moves_the_correction_into_the_targets(stride):
-    runner, plan, n_steps, (q_des, _, _), events = stride
+    runner, _, _, (q_des, _, _), _ = stride
     q = q_des.copy()
     correction = np.zeros(6 * len(runner.limb_names))
     correction[6:12] = 0.01
@@ -167,13 +169,26 @@ def test_rebase_keeps_continuity_and_reaches_the_grasps_from_the_drifted_base(st
     # the grippers hold where the plan put them (as seen from the planned base)
     contacts = {}
     for k, name in enumerate(names):
-        p, R = _world_ee(runner, k, q_des[s, 6 * k : 6 * k + 6], planned.positions[0],
-                         planned.rotations[0])
+        p, R = _world_ee(
+            runner, k, q_des[s, 6 * k : 6 * k + 6], planned.positions[0], planned.rotations[0]
+        )
         contacts[name] = LimbContact(plan.targets[name], p, R)
     before = q_des.copy()
     before_qd = qd_des.copy()
-    rebase(plan, names, runner.planner.iks, contacts, stance, base_p, base_R,
-           q_des, qd_des, qdd_des, s, dt)
+    rebase(
+        plan,
+        names,
+        runner.planner.iks,
+        contacts,
+        stance,
+        base_p,
+        base_R,
+        q_des,
+        qd_des,
+        qdd_des,
+        s,
+        dt,
+    )
     np.testing.assert_array_equal(q_des[:s], before[:s])
     np.testing.assert_allclose(q_des[s], before[s], atol=1e-12)  # no jump at the re-grasp
     for k in np.flatnonzero(~stance):  # swinging limbs keep their plan

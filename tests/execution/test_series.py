@@ -14,7 +14,10 @@ from microgait.robots import load_robot
 @pytest.fixture(scope="module")
 def recorded():
     runner = TrialRunner(
-        load_robot("ypp"), 2, condition_params("baseline"), "baseline",
+        load_robot("ypp"),
+        2,
+        condition_params("baseline"),
+        "baseline",
         TrialOptions(max_strides=1, record_every=20),
     )
     result = runner.run()
@@ -87,7 +90,10 @@ def test_unknown_suffix_is_refused(recorded, tmp_path) -> None:
 
 def test_no_series_unless_recorded() -> None:
     runner = TrialRunner(
-        load_robot("ypp"), 2, condition_params("baseline"), "baseline",
+        load_robot("ypp"),
+        2,
+        condition_params("baseline"),
+        "baseline",
         TrialOptions(max_strides=0),
     )
     result = runner.run()

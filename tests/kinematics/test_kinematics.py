@@ -60,7 +60,6 @@ def test_jacobian_matches_finite_differences_of_fk(name: str) -> None:
         for _ in range(10):
             q = rng.uniform(kin.lower, kin.upper)
             J = kin.jacobian(q)
-            p0, R0 = kin.forward(q)
             fd = np.empty((6, 6))
             for i in range(6):
                 dq = np.zeros(6)
@@ -81,9 +80,7 @@ def test_batched_jacobians_and_conditionings_equal_the_reference(name: str) -> N
     batched = jacobians(kin, q)
     for i in range(len(q)):
         np.testing.assert_allclose(batched[i], kin.jacobian(q[i]), atol=1e-14)
-    np.testing.assert_allclose(
-        conditionings(kin, q), [kin.conditioning(x) for x in q], rtol=1e-12
-    )
+    np.testing.assert_allclose(conditionings(kin, q), [kin.conditioning(x) for x in q], rtol=1e-12)
 
 
 @pytest.mark.parametrize("name", BUILTIN_ROBOTS)

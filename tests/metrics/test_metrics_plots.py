@@ -32,13 +32,23 @@ def synthetic_series(duration_s: float = 6.0, limbs: tuple[str, ...] = LIMBS) ->
         in_swing = (t % 1.5) > 0.3
         stance = [0.0 if (i == swinging and in_swing) else 1.0 for i in range(n)]
         builder.append(
-            time=t, stride=int(t // 6.0), distance=0.1 * t, speed=0.1 + 0.05 * math.sin(t),
-            base_position=(0.1 * t, 0.0, 0.0), base_quaternion=(1.0, 0.0, 0.0, 0.0),
-            base_linear_velocity=(0.1, 0.0, 0.0), base_angular_velocity=(0.0, 0.0, 0.0),
-            joint_position=np.zeros(6 * n), joint_velocity=np.zeros(6 * n),
-            joint_torque=np.zeros(6 * n), holding=stance, adhesion=stance,
-            touch=np.array(stance) * 5.0, wholebody_wrench=wrench,
-            swing_wrench=np.full(6, np.nan), margin=margin,
+            time=t,
+            stride=int(t // 6.0),
+            distance=0.1 * t,
+            speed=0.1 + 0.05 * math.sin(t),
+            base_position=(0.1 * t, 0.0, 0.0),
+            base_quaternion=(1.0, 0.0, 0.0, 0.0),
+            base_linear_velocity=(0.1, 0.0, 0.0),
+            base_angular_velocity=(0.0, 0.0, 0.0),
+            joint_position=np.zeros(6 * n),
+            joint_velocity=np.zeros(6 * n),
+            joint_torque=np.zeros(6 * n),
+            holding=stance,
+            adhesion=stance,
+            touch=np.array(stance) * 5.0,
+            wholebody_wrench=wrench,
+            swing_wrench=np.full(6, np.nan),
+            margin=margin,
         )
     return builder.build()
 
@@ -85,7 +95,9 @@ def test_plot_writes_a_drawn_png_of_the_expected_size(tmp_path, success):
 
 def test_empty_series_is_a_one_line_config_error(tmp_path):
     with pytest.raises(ConfigError) as info:
-        plot_trial(fake_runner(SeriesBuilder(list(LIMBS)).build()), fake_result(), tmp_path / "t.png")
+        plot_trial(
+            fake_runner(SeriesBuilder(list(LIMBS)).build()), fake_result(), tmp_path / "t.png"
+        )
     assert info.value.field == "--plot"
     assert "\n" not in str(info.value)
     assert not (tmp_path / "t.png").exists()
@@ -98,7 +110,9 @@ def test_series_of_other_limbs_is_rejected(tmp_path):
 
 
 def test_single_row_series_still_plots(tmp_path):
-    path = plot_trial(fake_runner(rows(synthetic_series(), slice(50, 51))), fake_result(), tmp_path / "t.png")
+    path = plot_trial(
+        fake_runner(rows(synthetic_series(), slice(50, 51))), fake_result(), tmp_path / "t.png"
+    )
     assert path.exists()
 
 

@@ -10,24 +10,19 @@ import numpy as np
 import pytest
 
 from microgait.kinematics.ik import LimbIK
+from microgait.kinematics.limb import EE, HIP, KNEE, WRIST, LimbKinematics, limb_points
 from microgait.planning.collision import (
     BASE_NAME,
-    EE,
-    HIP,
-    KNEE,
     LINK1_BASE_EXEMPT_FRACTION,
     LINK3_RADIUS_FACTOR,
     MOTOR_BALL_FACTOR,
-    WRIST,
     SelfCollisionChecker,
-    limb_points,
     point_box_distances,
     point_segment_distances,
     robot_capsules,
     segment_box_distance,
     segment_distances,
 )
-from microgait.kinematics.limb import LimbKinematics
 from microgait.robots import BUILTIN_ROBOTS, load_robot, robot_from_dict
 
 _GRID = 301  # samples per segment parameter in the brute-force references

@@ -13,8 +13,12 @@ SIDES = ["left", "right", "left", "right"]
 
 def _rectangle(length=0.9, width=1.8):
     return np.array(
-        [[length / 2, width / 2, 0.0], [length / 2, -width / 2, 0.0],
-         [-length / 2, width / 2, 0.0], [-length / 2, -width / 2, 0.0]]
+        [
+            [length / 2, width / 2, 0.0],
+            [length / 2, -width / 2, 0.0],
+            [-length / 2, width / 2, 0.0],
+            [-length / 2, -width / 2, 0.0],
+        ]
     )
 
 
@@ -56,5 +60,5 @@ def test_plane_normal_points_toward_the_robot() -> None:
     points[:, 2] = [0.0, 0.1, 0.0, 0.1]
     _, n = fit_plane(points)
     assert n[2] > 0
-    c, n2 = fit_plane(points[::-1])
+    _, n2 = fit_plane(points[::-1])
     assert np.allclose(n, n2)

@@ -84,8 +84,16 @@ def test_the_default_repair_radius_keeps_the_stride_length() -> None:
     for name in robot.limb_names:
         current = stance.contacts[name].anchor
         goal_x = float(current.position[0]) + runner.gait.stride_length_m
-        found = alternative_anchors(runner.course, robot, name, current, nominal[name], goal_x,
-                                    runner.gait.repair_radius_m, held)
+        found = alternative_anchors(
+            runner.course,
+            robot,
+            name,
+            current,
+            nominal[name],
+            goal_x,
+            runner.gait.repair_radius_m,
+            held,
+        )
         assert all(abs(a.position[0] - goal_x) <= 0.15 for a in found)
         assert all(a.id != nominal[name].id and a.id not in held for a in found)
 

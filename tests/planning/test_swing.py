@@ -336,5 +336,7 @@ def test_fast_transit_derivative_equals_the_rotation_matrix_form() -> None:
     for i in range(40):
         R_s = Rotation.random(random_state=i).as_matrix()
         R_t = R_s if i % 4 == 0 else Rotation.random(random_state=100 + i).as_matrix()
-        curve = _TransitCurve(rng.normal(size=3), R_s, rng.normal(size=3), R_t, 0.05, rng.uniform(0.0, 0.3))
+        curve = _TransitCurve(
+            rng.normal(size=3), R_s, rng.normal(size=3), R_t, 0.05, rng.uniform(0.0, 0.3)
+        )
         np.testing.assert_allclose(curve.dp_du(u), curve.evaluate(u)[2], rtol=0.0, atol=1e-12)

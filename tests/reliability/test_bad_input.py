@@ -258,9 +258,7 @@ def bad_studies(draw) -> tuple[dict[str, Any], str, bool]:
         data["conditions"][condition][key] = draw(st.integers(0, 3))
         return data, f"conditions.{condition}.{key}", False
     if kind == "gait-value":
-        name = draw(
-            st.sampled_from([*NUMERIC_GAIT, "swing_order", "overlap"])
-        )
+        name = draw(st.sampled_from([*NUMERIC_GAIT, "swing_order", "overlap"]))
         data["conditions"][condition][name] = draw(bad_gait_value(name))
         return data, f"conditions.{condition}.{name}", False
     if kind == "condition-name":
@@ -790,9 +788,7 @@ def bad_set_items(draw) -> tuple[str, str]:
         value = draw(
             bad_gait_value(key).filter(
                 lambda v: (
-                    isinstance(v, (int, float))
-                    and not isinstance(v, bool)
-                    and math.isfinite(v)
+                    isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
                 )
             )
         )

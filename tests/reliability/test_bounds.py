@@ -131,13 +131,13 @@ def test_long_names_are_refused(tmp_path: Path, path: tuple, value: str, field: 
     ("data", "field"),
     [
         (_with_study(name="s" * 1000), "study.name"),
-        ({**TINY, "conditions": {"baseline": {}, "c" * 300: {"stride_length_m": 0.3}}},
-         "conditions." + "c" * 300),
+        (
+            {**TINY, "conditions": {"baseline": {}, "c" * 300: {"stride_length_m": 0.3}}},
+            "conditions." + "c" * 300,
+        ),
     ],
 )
-def test_long_study_and_condition_names_are_refused(
-    tmp_path: Path, data: dict, field: str
-) -> None:
+def test_long_study_and_condition_names_are_refused(tmp_path: Path, data: dict, field: str) -> None:
     assert_names_field(_study_error(tmp_path, data), field)
 
 
@@ -161,8 +161,10 @@ def test_a_seed_with_thousands_of_leading_zeros_is_its_value() -> None:
     ("args", "field"),
     [
         (["course", "--seed", ZEROS + "1" + "0" * 30], "--seed"),
-        (["scene", "--robot", "ypp", "--course-seed", "1" + ZEROS, "--out", "w.xml"],
-         "--course-seed"),
+        (
+            ["scene", "--robot", "ypp", "--course-seed", "1" + ZEROS, "--out", "w.xml"],
+            "--course-seed",
+        ),
         (["study", "--quick", "--courses", f"{ZEROS}:{'9' * 30}", "--out", "o"], "--courses"),
         (["study", "--quick", "--courses", f"1{ZEROS}:2{ZEROS}", "--out", "o"], "--courses"),
     ],
@@ -216,8 +218,7 @@ def _timed(args: list[str]) -> tuple[tuple[int, str], float]:
         ({"contacts": _contacts(200), "wrench": [1, 2, 3, 4, 5, 6]}, "contacts"),  # 54 s, 3.7 GB
         ({"contacts": _contacts(2000)}, "contacts"),  # a 202 GiB allocation
         ({"contacts": _contacts(3), "directions": [[0, 0, 1]] * 10_000}, "directions"),
-        ({"contacts": _contacts(3), "swing_directions": [[1, 0, 0]] * 10_000},
-         "swing_directions"),
+        ({"contacts": _contacts(3), "swing_directions": [[1, 0, 0]] * 10_000}, "swing_directions"),
     ],
 )
 def test_stances_that_ask_for_unbounded_work_are_refused_at_once(

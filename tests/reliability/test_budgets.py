@@ -147,5 +147,6 @@ def test_a_hung_trial_does_not_stall_the_study(tmp_path: Path) -> None:
     assert "no result" in rows[BAD_COURSE]["failure_detail"]
     # the other trials ran normally (the fake's own outcome, whatever it is)
     assert all(
-        rows[s]["success"] or rows[s]["failure_detail"].startswith("fake failure") for s in (0, 2, 3)
+        rows[s]["success"] or rows[s]["failure_detail"].startswith("fake failure")
+        for s in (0, 2, 3)
     ), stdout

@@ -63,7 +63,9 @@ def test_view_without_a_display_is_one_line(monkeypatch: pytest.MonkeyPatch) -> 
 
 
 def test_view_without_a_display_in_a_real_process(tmp_path: Path) -> None:
-    env = {k: v for k, v in __import__("os").environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    env = {
+        k: v for k, v in __import__("os").environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")
+    }
     proc = subprocess.run(
         [*microgait_command(), *TRIAL[:-1], "--view"],
         capture_output=True, text=True, timeout=120, env=env, cwd=tmp_path, check=False,
@@ -170,10 +172,10 @@ def test_the_paper_study_is_asked_for_by_name() -> None:
 
 
 # -- item 15: a plain-TCP remote scheduler ---------------------------------------------------
-@pytest.mark.parametrize("address", ["tcp://10.1.2.3:8786", "tcp://cluster.example.org", "node7:8786"])
-def test_a_plain_remote_scheduler_is_refused_without_insecure(
-    tmp_path: Path, address: str
-) -> None:
+@pytest.mark.parametrize(
+    "address", ["tcp://10.1.2.3:8786", "tcp://cluster.example.org", "node7:8786"]
+)
+def test_a_plain_remote_scheduler_is_refused_without_insecure(tmp_path: Path, address: str) -> None:
     args = ["study", "--quick", "--executor", "dask", "--scheduler", address,
             "--out", str(tmp_path / "o")]  # fmt: skip
     line = _quick(args)

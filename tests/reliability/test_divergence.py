@@ -108,7 +108,10 @@ def test_nan_torques_end_the_trial_diverged(monkeypatch: pytest.MonkeyPatch) -> 
 
     monkeypatch.setattr(ComputedTorqueController, "apply", nan_after_injection)
     result = run_trial(
-        load_robot("ypp"), 0, condition_params("baseline"), "baseline",
+        load_robot("ypp"),
+        0,
+        condition_params("baseline"),
+        "baseline",
         TrialOptions(max_strides=1, compiled_loop=False),
     )
     FIGURES["divergence: cases"] += 1
@@ -127,8 +130,9 @@ def test_nan_command_ends_the_trial_diverged_in_both_loops(compiled: bool) -> No
             holder["t"] = data.time
             holder["runner"].correction[:] = np.nan
 
-    options = TrialOptions(max_strides=1, frame_callback=poison, frame_rate_hz=1000.0,
-                           compiled_loop=compiled)
+    options = TrialOptions(
+        max_strides=1, frame_callback=poison, frame_rate_hz=1000.0, compiled_loop=compiled
+    )
     runner = TrialRunner(load_robot("ypp"), 0, condition_params("baseline"), "baseline", options)
     holder["runner"] = runner
     assert (runner._loop is not None) == compiled

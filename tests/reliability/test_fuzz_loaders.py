@@ -44,15 +44,56 @@ FUZZ = settings(
 SLOW_S = 5.0
 
 # -- documents ------------------------------------------------------------------------------
-STUDY_KEYS = ["name", "seed", "courses", "robots", "workers", "wall_time_budget_s",
-              "sim_time_budget_s", "traversal_m"]
+STUDY_KEYS = [
+    "name",
+    "seed",
+    "courses",
+    "robots",
+    "workers",
+    "wall_time_budget_s",
+    "sim_time_budget_s",
+    "traversal_m",
+]
 GAIT_KEYS = sorted(GaitParams.model_fields)
-ROBOT_KEYS = ["name", "base", "gripper", "limbs", "limb_defaults", "description", "mass_kg",
-              "size_m", "sphere_radius_m", "peripheral_count", "link_lengths_m", "joints",
-              "axis", "range_deg", "mount_position_m", "side"]
-STANCE_KEYS = ["contacts", "position", "normal", "friction", "push_force", "grasp_force",
-               "facets", "directions", "wrench", "weights", "dx", "dtheta", "reference",
-               "length_scale", "swing_directions", "base_directions", "a", "s", "b"]
+ROBOT_KEYS = [
+    "name",
+    "base",
+    "gripper",
+    "limbs",
+    "limb_defaults",
+    "description",
+    "mass_kg",
+    "size_m",
+    "sphere_radius_m",
+    "peripheral_count",
+    "link_lengths_m",
+    "joints",
+    "axis",
+    "range_deg",
+    "mount_position_m",
+    "side",
+]
+STANCE_KEYS = [
+    "contacts",
+    "position",
+    "normal",
+    "friction",
+    "push_force",
+    "grasp_force",
+    "facets",
+    "directions",
+    "wrench",
+    "weights",
+    "dx",
+    "dtheta",
+    "reference",
+    "length_scale",
+    "swing_directions",
+    "base_directions",
+    "a",
+    "s",
+    "b",
+]
 
 NUMBERS = st.one_of(
     st.integers(-(10**20), 10**20),
@@ -63,8 +104,22 @@ SCALARS = st.one_of(
     NUMBERS,
     st.booleans(),
     st.text(max_size=12),
-    st.sampled_from(["ypp", "rpp", "0:3", "opt", "left", "right", "roll", "pitch", "yaw",
-                     "x.toml", "٣:٥", "1_0"]),
+    st.sampled_from(
+        [
+            "ypp",
+            "rpp",
+            "0:3",
+            "opt",
+            "left",
+            "right",
+            "roll",
+            "pitch",
+            "yaw",
+            "x.toml",
+            "٣:٥",
+            "1_0",
+        ]
+    ),
 )
 
 
@@ -74,8 +129,9 @@ def documents(keys: list[str]) -> st.SearchStrategy[Any]:
     leaf = st.one_of(SCALARS, st.lists(SCALARS, max_size=6))
     return st.recursive(
         st.dictionaries(key, leaf, max_size=6),
-        lambda inner: st.dictionaries(key, st.one_of(leaf, inner, st.lists(inner, max_size=4)),
-                                      max_size=6),
+        lambda inner: st.dictionaries(
+            key, st.one_of(leaf, inner, st.lists(inner, max_size=4)), max_size=6
+        ),
         max_leaves=30,
     )
 
@@ -175,9 +231,26 @@ SET_ITEMS = st.one_of(
         st.one_of(st.sampled_from(GAIT_KEYS), st.text(max_size=8)),
         st.one_of(
             st.text(max_size=12),
-            NUMBERS.map(lambda n: repr(n) if not isinstance(n, float) or math.isfinite(n) else str(n)),
-            st.sampled_from(["opt", "true", "False", "1_000", "٣", "1e400", "nan", " 0.3 ",
-                             "1,2,3", "0.1,0.2,0.3", "1,2", "+.5", "-0"]),
+            NUMBERS.map(
+                lambda n: repr(n) if not isinstance(n, float) or math.isfinite(n) else str(n)
+            ),
+            st.sampled_from(
+                [
+                    "opt",
+                    "true",
+                    "False",
+                    "1_000",
+                    "٣",
+                    "1e400",
+                    "nan",
+                    " 0.3 ",
+                    "1,2,3",
+                    "0.1,0.2,0.3",
+                    "1,2",
+                    "+.5",
+                    "-0",
+                ]
+            ),
         ),
     ),
 )

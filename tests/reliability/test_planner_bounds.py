@@ -23,8 +23,13 @@ def _with_velocity_limit(limit: float):
 def test_joint_velocity_limits_are_enforced_by_the_planner() -> None:
     """A limit below what the stride asks fails the plan naming the joint and its speed
     (before, 1e-300 rad/s gave a bit-identical trial)."""
-    result = run_trial(_with_velocity_limit(0.05), 0, condition_params("baseline"), "x",
-                       TrialOptions(traversal_m=1.0))
+    result = run_trial(
+        _with_velocity_limit(0.05),
+        0,
+        condition_params("baseline"),
+        "x",
+        TrialOptions(traversal_m=1.0),
+    )
     assert result.failure_reason == "planning"
     assert "exceeds its velocity limit 0.05 rad/s" in result.failure_detail
     assert "velocity_limit" in result.failure_detail
@@ -32,18 +37,22 @@ def test_joint_velocity_limits_are_enforced_by_the_planner() -> None:
 
 @pytest.mark.slow
 def test_the_default_limits_leave_the_baseline_alone() -> None:
-    result = run_trial(load_robot("ypp"), 0, condition_params("baseline"), "x",
-                       TrialOptions(max_strides=1))
+    result = run_trial(
+        load_robot("ypp"), 0, condition_params("baseline"), "x", TrialOptions(max_strides=1)
+    )
     assert result.failure_reason is None and result.strides == 1
 
 
 def test_a_slow_stride_at_a_high_planning_rate_is_bounded() -> None:
     """The issue's repro (0.01 m/s, 1000 Hz, 10 s budget) ran 63 s and 3 GB; now the
     stride's sample count is checked before any IK and the trial ends at once."""
-    gait = condition_params("baseline", {"max_base_speed_m_s": 0.01, "swing_speed_limit_m_s": 0.01,
-                                         "planning_rate_hz": 1000.0})
-    result = run_trial(load_robot("ypp"), 0, gait, "x",
-                       TrialOptions(traversal_m=1.0, wall_time_budget_s=10.0))
+    gait = condition_params(
+        "baseline",
+        {"max_base_speed_m_s": 0.01, "swing_speed_limit_m_s": 0.01, "planning_rate_hz": 1000.0},
+    )
+    result = run_trial(
+        load_robot("ypp"), 0, gait, "x", TrialOptions(traversal_m=1.0, wall_time_budget_s=10.0)
+    )
     assert result.failure_reason == "planning"
     assert "planning_rate_hz" in result.failure_detail and "samples" in result.failure_detail
     assert result.wall_time_s < 10.0  # behaviour: it ended within its budget

@@ -144,7 +144,7 @@ def test_a_second_study_in_the_same_folder_is_refused_naming_the_first(
         config = tmp_path / "study.toml"
         config.write_text(
             '[study]\ncourses = "0:100"\nrobots = ["ypp", "rpp"]\n[conditions.baseline]\n'
-            '[conditions.speed-slow]\nmax_base_speed_m_s = 0.1\n',
+            "[conditions.speed-slow]\nmax_base_speed_m_s = 0.1\n",
             encoding="utf-8",
         )
         before = ledger_rows(out)
@@ -197,7 +197,9 @@ def test_a_folder_that_is_not_a_study_is_not_overwritten(
     assert {p.name: p.read_text() for p in out.iterdir()} == mine
     code, stderr = invoke([*args, "--force"])  # asked for: the study runs there
     assert code == 0, stderr
-    assert (out / "trials.sqlite").is_file() and (out / "report.md").read_text() != mine["report.md"]
+    assert (out / "trials.sqlite").is_file() and (out / "report.md").read_text() != mine[
+        "report.md"
+    ]
     FIGURES["study folder: user files kept"] += 1
 
 

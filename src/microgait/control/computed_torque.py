@@ -110,13 +110,26 @@ class ComputedTorqueController:
             )
         return self._views
 
-    def _compute(self, data, q_des, qd_des, qdd_des, out: np.ndarray) -> np.ndarray:
+    def _compute(
+        self,
+        data: mujoco.MjData,
+        q_des: np.ndarray,
+        qd_des: np.ndarray,
+        qdd_des: np.ndarray | None,
+        out: np.ndarray,
+    ) -> np.ndarray:
         """Unsaturated torques of the law, written to ``out``."""
         v = self.views(data)
         if qdd_des is None:
             qdd_des = self._zero
         commanded_acceleration(
-            q_des, v.q, qd_des, v.qd, qdd_des, self.gains.kp_per_s2, self.gains.kd_per_s,
+            q_des,
+            v.q,
+            qd_des,
+            v.qd,
+            qdd_des,
+            self.gains.kp_per_s2,
+            self.gains.kd_per_s,
             v.acc_limb,
         )
         mujoco.mj_mulM(self.model, data, v.tau, v.acc)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -45,8 +46,14 @@ class CourseParams:
     rail_half_size_m: tuple[float, float, float] = (0.06, 0.025, 0.015)
 
     def __post_init__(self) -> None:
-        for name in ("pair_dx_m", "pair_dy_m", "pair_dz_m", "separation_y_m", "in_pair_dx_m",
-                     "in_pair_dz_m"):
+        for name in (
+            "pair_dx_m",
+            "pair_dy_m",
+            "pair_dz_m",
+            "separation_y_m",
+            "in_pair_dx_m",
+            "in_pair_dz_m",
+        ):
             lo, hi = getattr(self, name)
             if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
                 raise ConfigError(f"course.{name}", "must be a finite range (low <= high)")
@@ -102,14 +109,18 @@ def generate_course(seed: int, params: CourseParams | None = None) -> Course:
     for pair in range(params.n_pairs):
         if pair > 0:
             reference = reference + np.array(
-                [rng.uniform(*params.pair_dx_m), rng.uniform(*params.pair_dy_m),
-                 rng.uniform(*params.pair_dz_m)]
+                [
+                    rng.uniform(*params.pair_dx_m),
+                    rng.uniform(*params.pair_dy_m),
+                    rng.uniform(*params.pair_dz_m),
+                ]
             )
         separation = rng.uniform(*params.separation_y_m)
         dx = rng.uniform(*params.in_pair_dx_m)
         dz = rng.uniform(*params.in_pair_dz_m)
         half = 0.5 * np.array([dx, separation, dz])
-        for side, sign in (("left", 1.0), ("right", -1.0)):
+        sides: tuple[tuple[Literal["left", "right"], float], ...] = (("left", 1.0), ("right", -1.0))
+        for side, sign in sides:
             anchors.append(
                 Anchor(
                     id=len(anchors),

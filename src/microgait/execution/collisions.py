@@ -55,9 +55,11 @@ class CollisionWatch:
         base = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "base")
         body_limb[base] = BASE_OWNER
         for k, limb in enumerate(robot.limbs):
-            for name in [f"{limb.name}_mount"] + [f"{limb.name}_link{i}" for i in range(1, 7)] + [
-                f"{limb.name}_gripper"
-            ]:
+            for name in (
+                [f"{limb.name}_mount"]
+                + [f"{limb.name}_link{i}" for i in range(1, 7)]
+                + [f"{limb.name}_gripper"]
+            ):
                 b = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
                 if b >= 0:
                     body_limb[b] = k
@@ -70,7 +72,9 @@ class CollisionWatch:
                 rail_anchor[g] = course.anchor(int(pair), side).id
         self.owner = owner
         self.rail_anchor = rail_anchor
-        self.names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) for g in range(model.ngeom)]
+        self.names = [
+            mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) for g in range(model.ngeom)
+        ]
         #: per limb, the anchor ids whose rails it may touch (set by the trial)
         self.allowed: list[set[int]] = [set() for _ in robot.limbs]
         #: whether the body collides at all (``limb_collisions``); else only grippers do

@@ -13,6 +13,8 @@ two-contact phases. Two corrections keep the limbs on task:
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -42,7 +44,8 @@ REBASE_MIN_S = 0.5
 
 def _quintic_fade(x: np.ndarray) -> np.ndarray:
     """1 at x = 0 to 0 at x = 1 with zero slope and curvature at both ends."""
-    return 1.0 - (10 * x**3 - 15 * x**4 + 6 * x**5)
+    out: np.ndarray = 1.0 - (10 * x**3 - 15 * x**4 + 6 * x**5)
+    return out
 
 
 class SwingFeedback:
@@ -65,7 +68,7 @@ class SwingFeedback:
     """
 
     def __init__(
-        self, limb_names: list[str], iks: dict[str, LimbIK], dt: float, correction: np.ndarray
+        self, limb_names: Sequence[str], iks: dict[str, LimbIK], dt: float, correction: np.ndarray
     ) -> None:
         self.limb_names = limb_names
         self.iks = iks
@@ -148,7 +151,7 @@ class SwingFeedback:
 
 def rebase(
     plan: StridePlan,
-    limb_names: list[str],
+    limb_names: Sequence[str],
     iks: dict[str, LimbIK],
     contacts: dict[str, LimbContact],
     stance: np.ndarray,
@@ -232,9 +235,7 @@ def rebase(
             q_grid[-1] = q_des[last, cols]
             end_velocity = qd_des[last, cols]
         # C1 at both ends: the re-grasp's planned joint speed, and the plan's (or rest)
-        spline = CubicSpline(
-            g, q_grid, axis=0, bc_type=((1, qd_des[s, cols]), (1, end_velocity))
-        )
+        spline = CubicSpline(g, q_grid, axis=0, bc_type=((1, qd_des[s, cols]), (1, end_velocity)))
         th = t[:n_h]
         new_q, new_qd, new_qdd = spline(th), spline(th, 1), spline(th, 2)
         offset = q_des[s, cols] - new_q[0]

@@ -63,7 +63,9 @@ def _probe_model(robot: RobotSpec) -> tuple[mujoco.MjModel, int]:
         name="carrier", pos=[0, 0, robot.gripper.sphere_radius_m - _PRELOAD_M]
     )
     carrier.add_freejoint()
-    distal_mass = sum(j.mass_kg for j in limb.joints[3:]) + limb.link_density_kg_m * limb.link_lengths_m[2]
+    distal_mass = (
+        sum(j.mass_kg for j in limb.joints[3:]) + limb.link_density_kg_m * limb.link_lengths_m[2]
+    )
     carrier.explicitinertial = True
     carrier.mass = distal_mass
     carrier.inertia = [0.4 * distal_mass * 0.04**2] * 3

@@ -33,10 +33,15 @@ log = logging.getLogger(__name__)
 
 #: MuJoCo's counters of a bad state or control: any rise ends the trial as diverged
 #: (auto-reset is disabled), in the compiled loop and in the Python loop alike.
-BAD_STATE_WARNINGS = tuple(int(w) for w in (
-    mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADCTRL,
-    mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQPOS,
-))
+BAD_STATE_WARNINGS = tuple(
+    int(w)
+    for w in (
+        mujoco.mjtWarning.mjWARN_BADQACC,
+        mujoco.mjtWarning.mjWARN_BADCTRL,
+        mujoco.mjtWarning.mjWARN_BADQVEL,
+        mujoco.mjtWarning.mjWARN_BADQPOS,
+    )
+)
 
 _KERNEL: Any = None
 _LOAD_ERROR: str | None = None
@@ -45,9 +50,11 @@ _LOAD_ERROR: str | None = None
 def _libmujoco() -> ctypes.CDLL:
     """The MuJoCo shared library the ``mujoco`` package itself loaded."""
     folder = os.path.dirname(mujoco.__file__)
-    names = sorted(glob.glob(os.path.join(folder, "libmujoco.so*"))) + sorted(
-        glob.glob(os.path.join(folder, "libmujoco*.dylib"))
-    ) + sorted(glob.glob(os.path.join(folder, "mujoco*.dll")))
+    names = (
+        sorted(glob.glob(os.path.join(folder, "libmujoco.so*")))
+        + sorted(glob.glob(os.path.join(folder, "libmujoco*.dylib")))
+        + sorted(glob.glob(os.path.join(folder, "mujoco*.dll")))
+    )
     if not names:
         raise OSError(f"no MuJoCo shared library in {folder}")
     return ctypes.CDLL(names[0])
@@ -98,7 +105,7 @@ def warning_offset() -> int:
     names = [f.name for f in structs["mjData"].fields]
     k = names.index("warning")
     prefix = _struct("mjData", structs, k + 1)
-    offset = prefix.warning.offset
+    offset = getattr(prefix, "warning").offset  # a field of the generated ctypes struct
     # check: counters written through the bindings read back at the offset
     model = mujoco.MjModel.from_xml_string("<mujoco/>")
     data = mujoco.MjData(model)
@@ -127,7 +134,7 @@ def _build() -> Any:
     fn = _jit_loop.step_loop
     try:
         _warm(fn)
-    except Exception as exc:  # e.g. no writable cache location: compile in memory
+    except Exception as exc:  # noqa: BLE001 (e.g. no writable cache location: compile in memory)
         import numba
 
         log.debug("numba cache unusable (%s): compiling the loop without it", exc)
@@ -140,9 +147,15 @@ def _warm(fn: Any) -> None:
     """Compile (or load from numba's cache) the loop for the argument types of a trial,
     with an empty step range: the first trial does not pay for it."""
     v, m = np.zeros(4), np.zeros((2, 4))
-    fn(0, 0, (m, m, m), (m, m, m, m, np.zeros((0, 4))), (0, 0, 0, 0, 0),
-       (1.0, 1.0, v, v, v, v, v, v, v, 0, 0),
-       (np.zeros(4, dtype=np.intc), np.zeros(1, dtype=np.int64), v, v, v))
+    fn(
+        0,
+        0,
+        (m, m, m),
+        (m, m, m, m, np.zeros((0, 4))),
+        (0, 0, 0, 0, 0),
+        (1.0, 1.0, v, v, v, v, v, v, v, 0, 0),
+        (np.zeros(4, dtype=np.intc), np.zeros(1, dtype=np.int64), v, v, v),
+    )
 
 
 def _load() -> Any:
@@ -153,7 +166,7 @@ def _load() -> Any:
         else:
             try:
                 _KERNEL = _build()
-            except Exception as exc:  # numba missing, no library, layout mismatch
+            except Exception as exc:  # noqa: BLE001 (numba missing, no library, layout mismatch)
                 _LOAD_ERROR = f"{type(exc).__name__}: {exc}"
         if _LOAD_ERROR:
             log.debug("compiled step loop unavailable (%s): Python loop", _LOAD_ERROR)
@@ -183,8 +196,14 @@ class StepLoop:
             every step; the trial updates it in place between calls).
     """
 
-    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, controller: Any,
-                 motor_force: np.ndarray, correction: np.ndarray) -> None:
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        controller: Any,
+        motor_force: np.ndarray,
+        correction: np.ndarray,
+    ) -> None:
         kernel = _load()
         if kernel is None:
             raise RuntimeError(f"compiled step loop unavailable: {_LOAD_ERROR}")
@@ -199,18 +218,42 @@ class StepLoop:
         self._mj = (step1, step2, mulm, model._address, data._address)
         gains = controller.gains
         self._law = (
-            gains.kp_per_s2, gains.kd_per_s, correction, law.q, law.qd, law.bias, law.ctrl,
-            law.acc_limb, law.tau_limb, law.acc.ctypes.data, law.tau.ctypes.data,
+            gains.kp_per_s2,
+            gains.kd_per_s,
+            correction,
+            law.q,
+            law.qd,
+            law.bias,
+            law.ctrl,
+            law.acc_limb,
+            law.tau_limb,
+            law.acc.ctypes.data,
+            law.tau.ctypes.data,
         )
         self._watch = (warning, bad, data.sensordata, motor_force, data.ctrl)
         self._owners = (model, data, controller, law)  # the raw addresses' owners stay alive
         self._no_ctrl = np.zeros((0, model.nu))
 
-    def run(self, s0: int, s1: int, q_des, qd_des, qdd_des, sens, tau_buf, qvel_buf, q_buf,
-            ctrl_rec: np.ndarray | None = None) -> int:
+    def run(
+        self,
+        s0: int,
+        s1: int,
+        q_des: np.ndarray,
+        qd_des: np.ndarray,
+        qdd_des: np.ndarray,
+        sens: np.ndarray,
+        tau_buf: np.ndarray,
+        qvel_buf: np.ndarray,
+        q_buf: np.ndarray,
+        ctrl_rec: np.ndarray | None = None,
+    ) -> int:
         """Steps ``s0 .. s1-1``; returns ``s1``, or the step whose state went bad."""
         return self._fn(
-            s0, s1, (q_des, qd_des, qdd_des),
+            s0,
+            s1,
+            (q_des, qd_des, qdd_des),
             (sens, tau_buf, qvel_buf, q_buf, self._no_ctrl if ctrl_rec is None else ctrl_rec),
-            self._mj, self._law, self._watch,
+            self._mj,
+            self._law,
+            self._watch,
         )

@@ -151,14 +151,26 @@ class MonitorSettings:
 
     @classmethod
     def of(cls, gait: GaitParams) -> MonitorSettings:
-        """The gait's monitor settings (the compliant model's numbers are the ``MONITOR_*``
-        constants: GaitParams has no fields for them)."""
+        """The gait's monitor settings (its ``monitor_*`` fields)."""
+        patch, force, torque = (
+            (float(a), float(b), float(c))
+            for a, b, c in (
+                gait.monitor_patch_moment_nm,
+                gait.monitor_force_derating,
+                gait.monitor_torque_derating,
+            )
+        )
         return cls(
             gait.monitor_contact_model,
-            tuple(gait.monitor_patch_moment_nm),
-            tuple(gait.monitor_force_derating),
-            tuple(gait.monitor_torque_derating),
+            patch,
+            force,
+            torque,
             gait.wrench_residual_threshold_n,
+            friction=gait.monitor_friction,
+            tipping_moment_nm=gait.monitor_tipping_moment_nm,
+            torsion_arm_m=gait.monitor_torsion_arm_m,
+            moment_stiffness_m2=gait.monitor_moment_stiffness_m2,
+            normal_stiffness_ratio=gait.monitor_normal_stiffness_ratio,
         )
 
     def capacity(self, robot: RobotSpec) -> GripperCapacity:
@@ -334,6 +346,7 @@ class WrenchMonitor:
         if not self.current(stance_key) or self._last_wrench is None:
             return -np.inf
         w, w0 = self._at_reference(com, wrench_world), self._last_wrench
+        assert self._set is not None  # current(): built for this stance
         inv_l = 1.0 / self._set.characteristic_length_m
         d = sum((w[i] - w0[i]) ** 2 for i in range(3)) + sum(
             ((w[i] - w0[i]) * inv_l) ** 2 for i in range(3, 6)

@@ -41,6 +41,7 @@ from microgait.wrench.compliant_set import (
     LoadSharing,
     required_capacity,
 )
+from microgait.wrench.gripper_set import GripperWrenchSet
 
 #: Movement of a holding gripper from its grasp that counts as let go [m].
 SLIP_M = 0.01
@@ -444,6 +445,7 @@ def calibrate_gripper(runs: list[tuple[RobotSpec, list[ProbeCase]]]) -> MonitorS
                 robot,
                 MonitorSettings("gripper"),
             )
+            assert isinstance(ws, GripperWrenchSet)
             t = ws._default_table
             w = c.required_wrench.copy()
             w[3:] /= t.characteristic_length_m

@@ -12,9 +12,9 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from microgait.kinematics.rotation import axis_rotations
 from microgait.metrics import MetricAccumulator
 from microgait.metrics.accumulators import WB_FILTER_WINDOW_S
-from microgait.kinematics.rotation import axis_rotations
 from microgait.robots.mjcf import RobotIndex
 from microgait.robots.spec import AXIS_VECTORS, RobotSpec
 
@@ -115,8 +115,16 @@ class StrideRecorder:
         for k in np.flatnonzero(free.any(axis=0)):
             m = free[:, k]
             R = self.mounts[k] @ axis_rotations(self.axis1[k], self.q[lo:hi][m, 6 * k])
-            f = np.einsum("nij,nj->ni", R, self.sens[lo:hi][m, idx.hip_force_adr[k] : idx.hip_force_adr[k] + 3])
-            t = np.einsum("nij,nj->ni", R, self.sens[lo:hi][m, idx.hip_torque_adr[k] : idx.hip_torque_adr[k] + 3])
+            f = np.einsum(
+                "nij,nj->ni",
+                R,
+                self.sens[lo:hi][m, idx.hip_force_adr[k] : idx.hip_force_adr[k] + 3],
+            )
+            t = np.einsum(
+                "nij,nj->ni",
+                R,
+                self.sens[lo:hi][m, idx.hip_torque_adr[k] : idx.hip_torque_adr[k] + 3],
+            )
             out[m, :3] += f
             out[m, 3:] += t + np.cross(self.hips[k], f)
         return out

@@ -20,7 +20,7 @@ from microgait.outcome import FAILURE_REASONS, FailureReason
 if TYPE_CHECKING:
     from microgait.execution.series import TrialSeries
 
-__all__ = ["FAILURE_REASONS", "FailureReason", "Outcome", "TrialResult", "UNITS", "versions"]
+__all__ = ["FAILURE_REASONS", "UNITS", "FailureReason", "Outcome", "TrialResult", "versions"]
 
 
 class Outcome(str, Enum):

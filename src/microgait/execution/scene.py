@@ -15,9 +15,9 @@ import mujoco
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from microgait.kinematics.ik import LimbIK
 from microgait.courses.anchors import Anchor, Course
 from microgait.errors import KinematicsError
+from microgait.kinematics.ik import LimbIK
 from microgait.planning.stride_goal import base_pose_from_contacts, grasp_frame
 from microgait.robots.mjcf import (
     RAIL_CONAFFINITY,
@@ -97,9 +97,13 @@ def add_course(spec: mujoco.MjSpec, course: Course) -> None:
 
 def _add_environment(spec: mujoco.MjSpec) -> None:
     spec.visual.headlight.ambient = [0.4, 0.4, 0.4]
-    spec.worldbody.add_light(name="sun", pos=[0, 0, 6], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
+    spec.worldbody.add_light(
+        name="sun", pos=[0, 0, 6], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
+    )
     spec.worldbody.add_camera(
-        name="follow", mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM, pos=[-2.5, -3.5, 2.5],
+        name="follow",
+        mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM,
+        pos=[-2.5, -3.5, 2.5],
         xyaxes=[0.8, -0.6, 0, 0.3, 0.4, 0.87],
     )
 

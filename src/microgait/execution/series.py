@@ -10,7 +10,7 @@ read this one structure.
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -33,17 +33,20 @@ SIGNALS: dict[str, tuple[str, str, str]] = {
     "adhesion": ("-", "L", "gripper adhesion command (1 on, 0 off)"),
     "touch": ("N", "L", "gripper touch sensor (normal force)"),
     "wholebody_wrench": (
-        "N, N m", "6",
+        "N, N m",
+        "6",
         "motion-induced whole-body wrench (0.1 s moving average; world frame, force then "
         "torque about the COM); NaN before 0.1 s",
     ),
     "swing_wrench": (
-        "N, N m", "6",
+        "N, N m",
+        "6",
         "wrench of the freely swinging limbs on the base (base frame, torque about the base "
         "origin); NaN when no limb swings freely",
     ),
     "margin": (
-        "N", "",
+        "N",
+        "",
         "the wrench monitor's margin of Eq. (1) at its last check (negative: outside the "
         "feasible set); NaN before the first check",
     ),
@@ -58,7 +61,7 @@ class TrialSeries(Mapping[str, np.ndarray]):
         limb_names: the robot's limbs (the column order of the per-limb signals).
     """
 
-    def __init__(self, columns: dict[str, np.ndarray], limb_names: list[str]) -> None:
+    def __init__(self, columns: dict[str, np.ndarray], limb_names: Sequence[str]) -> None:
         self._columns = {name: np.asarray(columns[name]) for name in SIGNALS}
         for array in self._columns.values():
             array.setflags(write=False)
@@ -124,7 +127,8 @@ class TrialSeries(Mapping[str, np.ndarray]):
         path = Path(path)
         suffix = path.suffix.lower()
         if suffix == ".npz":
-            np.savez(path, limb_names=np.array(self.limb_names), **self._columns)
+            arrays: dict[str, Any] = {"limb_names": np.array(self.limb_names), **self._columns}
+            np.savez(path, **arrays)
         elif suffix == ".csv":
             flat = self.flat_columns()
             table = np.column_stack([np.asarray(c, dtype=float) for c in flat.values()])
@@ -147,7 +151,7 @@ class TrialSeries(Mapping[str, np.ndarray]):
 class SeriesBuilder:
     """Collects samples during a trial; :meth:`build` turns them into a TrialSeries."""
 
-    def __init__(self, limb_names: list[str]) -> None:
+    def __init__(self, limb_names: Sequence[str]) -> None:
         self.limb_names = list(limb_names)
         self._rows: dict[str, list[Any]] = {name: [] for name in SIGNALS}
 

@@ -29,6 +29,7 @@ from scipy.interpolate import CubicSpline
 from microgait.constants import TRAVERSAL_M
 from microgait.control.computed_torque import ComputedTorqueController, ControlGains
 from microgait.courses import generate_course
+from microgait.courses.anchors import Anchor
 from microgait.execution import kernel
 from microgait.execution.collisions import CollisionWatch
 from microgait.execution.feedback import SwingFeedback, rebase
@@ -53,9 +54,18 @@ from microgait.planning.stride import (
 from microgait.robots.spec import RobotSpec
 
 __all__ = [
-    "CHUNK_STEPS", "SIM_BUDGET_FACTOR", "TrialOptions", "TrialResult", "TrialRunner",
-    "run_trial", "run_trial_job", "versions",
+    "CHUNK_STEPS",
+    "SIM_BUDGET_FACTOR",
+    "TrialOptions",
+    "TrialResult",
+    "TrialRunner",
+    "run_trial",
+    "run_trial_job",
+    "versions",
 ]
+
+#: Per limb, its grasp (anchor and measured gripper pose).
+Contacts = dict[str, LimbContact]
 
 #: Steps per monitoring chunk: monitors, callbacks and budgets run once per chunk.
 CHUNK_STEPS = 10
@@ -153,7 +163,11 @@ class TrialRunner:
         self.options = options or TrialOptions()
         self.course = generate_course(course_seed)
         self.scene = scene or build_scene(
-            robot, self.course, gait.base_height_m, gait.stance_length_m, gait.grasp_yaw,
+            robot,
+            self.course,
+            gait.base_height_m,
+            gait.stance_length_m,
+            gait.grasp_yaw,
             gait.limb_collisions,
         )
         self.model = self.scene.model
@@ -194,9 +208,15 @@ class TrialRunner:
         self._stance: StanceState | None = None
         # the compiled 1 kHz loop where it loads (bitwise the same as the Python loop)
         self._loop = (
-            StepLoop(self.model, self.data, self.controller,
-                     self.data.actuator_force[self.index.motor_slice], self.correction)
-            if self.options.compiled_loop and kernel.available() else None
+            StepLoop(
+                self.model,
+                self.data,
+                self.controller,
+                self.data.actuator_force[self.index.motor_slice],
+                self.correction,
+            )
+            if self.options.compiled_loop and kernel.available()
+            else None
         )
 
     # -- state -------------------------------------------------------------------------
@@ -232,7 +252,7 @@ class TrialRunner:
             self._stance = self._initial_stance()
         return self._stance
 
-    def _measured_contact(self, k: int, anchor) -> LimbContact:
+    def _measured_contact(self, k: int, anchor: Anchor) -> LimbContact:
         site = self.index.ee_site[k]
         return LimbContact(
             anchor,
@@ -321,8 +341,9 @@ class TrialRunner:
             return float("inf")
         return plan.duration_s * float(np.ceil(self.options.traversal_m / advance))
 
-    def _end(self, reason: FailureReason | None, detail: str | None,
-             traversal_time: float | None = None) -> None:
+    def _end(
+        self, reason: FailureReason | None, detail: str | None, traversal_time: float | None = None
+    ) -> None:
         self._ended = True
         self._reason, self._detail = reason, detail
         self._traversal_time = traversal_time
@@ -362,7 +383,7 @@ class TrialRunner:
         )
 
     # -- one stride --------------------------------------------------------------------
-    def _spline(self, plan: StridePlan, n_steps: int):
+    def _spline(self, plan: StridePlan, n_steps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         t = np.arange(n_steps) * self.dt
         spline = CubicSpline(plan.times, plan.q, axis=0, bc_type="clamped")
         return spline(t), spline(t, 1), spline(t, 2)
@@ -405,11 +426,14 @@ class TrialRunner:
         ctrl_log = opts.ctrl_log
         # MuJoCo counts bad states and controls; auto-reset is disabled, so any count ends
         # the trial as diverged at the step it happens (live views of data.warning)
-        bad_qacc, bad_ctrl, bad_qvel, bad_qpos = (data.warning[w] for w in kernel.BAD_STATE_WARNINGS)
+        bad_qacc, bad_ctrl, bad_qvel, bad_qpos = (
+            data.warning[w] for w in kernel.BAD_STATE_WARNINGS
+        )
         next_event = events[0].step if events else n_steps
         loop = self._loop
-        if loop is not None:
-            ctrl_rec = np.zeros((n_steps, model.nu)) if ctrl_log is not None else None
+        ctrl_rec = (
+            np.zeros((n_steps, model.nu)) if loop is not None and ctrl_log is not None else None
+        )
         done = 0  # steps of this stride completed
         try:
             s = 0
@@ -421,17 +445,22 @@ class TrialRunner:
                     next_event = events[ev].step if ev < len(events) else n_steps
                 if s == next_feedback:
                     self.feedback.update(
-                        q_des, s, feedback_calls[s], data.xpos[idx.base_body],
-                        data.xmat[idx.base_body].reshape(3, 3), self._touching(),
+                        q_des,
+                        s,
+                        feedback_calls[s],
+                        data.xpos[idx.base_body],
+                        data.xmat[idx.base_body].reshape(3, 3),
+                        self._touching(),
                     )
                     fb += 1
                     next_feedback = feedback_steps[fb] if fb < len(feedback_steps) else n_steps
                 # the steps up to the next event, feedback call or chunk end
                 end = min(next_event, next_feedback, n_steps, (s // CHUNK_STEPS + 1) * CHUNK_STEPS)
                 if loop is not None:
-                    reached = loop.run(s, end, q_des, qd_des, qdd_des,
-                                       sens, tau_buf, qvel_buf, q_buf, ctrl_rec)
-                    if ctrl_log is not None:
+                    reached = loop.run(
+                        s, end, q_des, qd_des, qdd_des, sens, tau_buf, qvel_buf, q_buf, ctrl_rec
+                    )
+                    if ctrl_log is not None and ctrl_rec is not None:
                         ctrl_log.extend(ctrl_rec[s:reached].copy())
                     if reached < end:
                         done = reached + 1
@@ -459,10 +488,12 @@ class TrialRunner:
         finally:
             self.steps += rec.advance(done)
             rec.flush(self.metrics)
-        end = plan.base.sample(np.array([plan.duration_s]))
-        return StanceState(end.positions[0], end.rotations[0], contacts, q_des[-1].copy())
+        last = plan.base.sample(np.array([plan.duration_s]))
+        return StanceState(last.positions[0], last.rotations[0], contacts, q_des[-1].copy())
 
-    def _chunk(self, n_done: int, contacts, frame_every: int, progress_every: int) -> None:
+    def _chunk(
+        self, n_done: int, contacts: Contacts, frame_every: int, progress_every: int
+    ) -> None:
         """Monitors and bookkeeping for the steps recorded since the last chunk."""
         data, opts = self.data, self.options
         rec = self.recorder
@@ -479,20 +510,25 @@ class TrialRunner:
         )
         if lost is not None:
             name = self.limb_names[lost]
-            raise _TrialEnd(FailureReason.GRASP_LOST, f"limb {name} detached at t={data.time:.3f} s")
+            raise _TrialEnd(
+                FailureReason.GRASP_LOST, f"limb {name} detached at t={data.time:.3f} s"
+            )
         if self.collisions.enabled:
             collision = self.collisions.check(data)
             if collision is not None:
                 raise _TrialEnd(FailureReason(collision.reason), collision.detail)
         self._check_wrench(contacts, rec.filtered_wrench(n_done - 1, rec.monitor_window))
-        if frame_every and self.steps % frame_every < CHUNK_STEPS:
+        if frame_every and opts.frame_callback and self.steps % frame_every < CHUNK_STEPS:
             opts.frame_callback(self.model, data)
         if self.steps % progress_every < CHUNK_STEPS:
             if opts.progress:
                 opts.progress(self._distance(), self.strides, data.time)
             wall_budget, sim_budget = opts.wall_time_budget_s, self._sim_budget
-            if wall_budget is not None and time.perf_counter() - self._wall0 > wall_budget:
-                raise _TrialEnd(FailureReason.TIMEOUT, f"wall-time budget {wall_budget:g} s exceeded")
+            wall0 = self._wall0 if self._wall0 is not None else time.perf_counter()
+            if wall_budget is not None and time.perf_counter() - wall0 > wall_budget:
+                raise _TrialEnd(
+                    FailureReason.TIMEOUT, f"wall-time budget {wall_budget:g} s exceeded"
+                )
             if sim_budget is not None and data.time > sim_budget:
                 raise _TrialEnd(
                     FailureReason.TIMEOUT, f"simulated-time budget {sim_budget:g} s exceeded"
@@ -524,8 +560,16 @@ class TrialRunner:
             margin=self.wrench_monitor.last_margin,
         )
 
-    def _event(self, event: Event, plan: StridePlan, contacts, q_des, qd_des, qdd_des,
-               s: int) -> None:
+    def _event(
+        self,
+        event: Event,
+        plan: StridePlan,
+        contacts: Contacts,
+        q_des: np.ndarray,
+        qd_des: np.ndarray,
+        qdd_des: np.ndarray,
+        s: int,
+    ) -> None:
         """Act on one gripper event (see :mod:`microgait.execution.grippers`)."""
         data, idx = self.data, self.index
         kind, k = event.kind, event.limb
@@ -549,12 +593,21 @@ class TrialRunner:
         if kind is GripperEvent.GRASP_DONE:
             self.feedback.bake_in(q_des, s, k)
             rebase(
-                plan, self.limb_names, self.planner.iks, contacts, self.grippers.stance,
-                data.xpos[idx.base_body], data.xmat[idx.base_body].reshape(3, 3),
-                q_des, qd_des, qdd_des, s, self.dt,
+                plan,
+                self.limb_names,
+                self.planner.iks,
+                contacts,
+                self.grippers.stance,
+                data.xpos[idx.base_body],
+                data.xmat[idx.base_body].reshape(3, 3),
+                q_des,
+                qd_des,
+                qdd_des,
+                s,
+                self.dt,
             )
 
-    def _check_wrench(self, contacts, wrench_world: np.ndarray | None) -> None:
+    def _check_wrench(self, contacts: Contacts, wrench_world: np.ndarray | None) -> None:
         """Eq. (1) for the current stance, in the world frame about the robot COM."""
         if wrench_world is None:
             return
@@ -562,14 +615,19 @@ class TrialRunner:
             raise _TrialEnd(FailureReason.GRASP_LOST, "no limb is holding")
         data, idx = self.data, self.index
         key = WrenchCheck.stance_key(
-            self.limb_names, self.grippers.stance, self._touching(),
+            self.limb_names,
+            self.grippers.stance,
+            self._touching(),
             data.ctrl[idx.adhesion] > 0.0,
         )
         check = self.wrench_check
         residual = check.check(
             key,
             lambda key: check.stance_contacts(
-                key, self.grippers.stance, contacts, data.site_xpos[idx.ee_site],
+                key,
+                self.grippers.stance,
+                contacts,
+                data.site_xpos[idx.ee_site],
                 self._stride_anchors,
             ),
             data.subtree_com[idx.base_body],
@@ -612,7 +670,9 @@ def run_trial_job(job: dict[str, Any]) -> dict[str, Any]:
         max_strides=job.get("max_strides"),
         traversal_m=float(job.get("traversal_m", TRAVERSAL_M)),
     )
-    result = run_trial(robot, int(job["course_seed"]), gait, job.get("condition", "custom"), options)
+    result = run_trial(
+        robot, int(job["course_seed"]), gait, job.get("condition", "custom"), options
+    )
     out = result.to_dict()
     out["robot"] = job.get("robot_name", out["robot"])
     return out

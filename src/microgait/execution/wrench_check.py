@@ -9,6 +9,8 @@ grippers that touch a rail. The set is rebuilt only when that stance changes
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -35,7 +37,7 @@ class WrenchCheck:
         time_outside_s: the time the wrench spent outside the set [s].
     """
 
-    def __init__(self, monitor: WrenchMonitor, limb_names: list[str], chunk_s: float) -> None:
+    def __init__(self, monitor: WrenchMonitor, limb_names: Sequence[str], chunk_s: float) -> None:
         self.monitor = monitor
         self.limb_names = limb_names
         self.chunk_s = chunk_s
@@ -44,7 +46,7 @@ class WrenchCheck:
 
     @staticmethod
     def stance_key(
-        limb_names: list[str], stance: np.ndarray, touching: np.ndarray, engaged: np.ndarray
+        limb_names: Sequence[str], stance: np.ndarray, touching: np.ndarray, engaged: np.ndarray
     ) -> StanceKey:
         """The touching grippers and whether each is engaged: a stance limb always (its
         grasp monitor watches the touch), a swinging one while its touch sensor reads a

@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 
@@ -28,7 +29,6 @@ from microgait.constants import DEFAULT_SINGULARITY_THRESHOLD
 from microgait.kinematics.limb import LimbKinematics, conditionings
 from microgait.kinematics.rotation import axis_rotation_lists, axis_rotations, skew
 from microgait.robots.spec import LimbSpec
-
 
 _AXIS_INDEX = {"roll": 0, "pitch": 1, "yaw": 2}
 _Z = np.array([0.0, 0.0, 1.0])
@@ -69,7 +69,9 @@ class LimbIK:
             flagged ``near_singular`` (it is still returned).
     """
 
-    def __init__(self, limb: LimbSpec, singularity_threshold: float = DEFAULT_SINGULARITY_THRESHOLD):
+    def __init__(
+        self, limb: LimbSpec, singularity_threshold: float = DEFAULT_SINGULARITY_THRESHOLD
+    ):
         self.kin = LimbKinematics(limb)
         self.threshold = singularity_threshold
         axes = [j.axis for j in limb.joints]
@@ -105,10 +107,12 @@ class LimbIK:
         """
         if q_ref is not None:
             q, ok, cond = self.solve_many(position, rotation, q_ref, with_conditioning=True)
+            assert cond is not None
             if ok[0]:
                 return IKResult(True, q[0], None, float(cond[0]), bool(cond[0] < self.threshold))
             reachable = self._branches(
-                np.asarray(position, float).reshape(1, 3), np.asarray(rotation, float).reshape(1, 3, 3)
+                np.asarray(position, float).reshape(1, 3),
+                np.asarray(rotation, float).reshape(1, 3, 3),
             )[1][0]
             reason = "joint_limits" if reachable else "unreachable"
             return IKResult(False, np.full(6, np.nan), reason, 0.0, True)
@@ -131,11 +135,11 @@ class LimbIK:
             if cost < best_cost:
                 best, best_cost = q, cost
         assert best is not None
-        cond = self.kin.conditioning(best)
-        return IKResult(True, best, None, cond, cond < self.threshold)
+        conditioning = self.kin.conditioning(best)
+        return IKResult(True, best, None, conditioning, bool(conditioning < self.threshold))
 
     # -- vectorized -------------------------------------------------------------------
-    def _branches(self, P: np.ndarray, R: np.ndarray):
+    def _branches(self, P: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """All 8 closed-form branches for many targets: (n, 8, 6) angles, (n,) reachable."""
         kin = self.kin
         L1, L2, L3 = kin.lengths
@@ -179,7 +183,11 @@ class LimbIK:
         out[..., 1] = q2[..., None]
         out[..., 2] = q3[..., None]
         out[:, :, :, 0, 3], out[:, :, :, 0, 4], out[:, :, :, 0, 5] = wa, wb, wc
-        out[:, :, :, 1, 3], out[:, :, :, 1, 4], out[:, :, :, 1, 5] = wa + np.pi, np.pi - wb, wc + np.pi
+        out[:, :, :, 1, 3], out[:, :, :, 1, 4], out[:, :, :, 1, 5] = (
+            wa + np.pi,
+            np.pi - wb,
+            wc + np.pi,
+        )
         return out.reshape(n, 8, 6), reachable
 
     def solve_many(
@@ -223,12 +231,19 @@ class LimbIK:
         P = [float(position[0]) - hip[0], float(position[1]) - hip[1], float(position[2]) - hip[2]]
         Rt = [[float(rotation[r][c]) for c in range(3)] for r in range(3)]
         p = [P[0] * Rm[0][j] + P[1] * Rm[1][j] + P[2] * Rm[2][j] for j in range(3)]
-        Rl = [[Rm[0][r] * Rt[0][c] + Rm[1][r] * Rt[1][c] + Rm[2][r] * Rt[2][c] for c in range(3)] for r in range(3)]
+        Rl = [
+            [Rm[0][r] * Rt[0][c] + Rm[1][r] * Rt[1][c] + Rm[2][r] * Rt[2][c] for c in range(3)]
+            for r in range(3)
+        ]
         w = [p[0] + L3 * Rl[0][2], p[1] + L3 * Rl[1][2], p[2] + L3 * Rl[2][2]]
         A = w[0] * a2[0] + w[1] * a2[1] + w[2] * a2[2]
         B = w[0] * a1xa2[0] + w[1] * a1xa2[1] + w[2] * a1xa2[2]
         a1w = w[0] * a1[0] + w[1] * a1[1] + w[2] * a1[2]
-        cross = [a1[1] * w[2] - a1[2] * w[1], a1[2] * w[0] - a1[0] * w[2], a1[0] * w[1] - a1[1] * w[0]]
+        cross = [
+            a1[1] * w[2] - a1[2] * w[1],
+            a1[2] * w[0] - a1[0] * w[2],
+            a1[0] * w[1] - a1[1] * w[0],
+        ]
         i, j, k = self._wrist_idx
         eps = self._wrist_parity
         branches = []
@@ -245,8 +260,20 @@ class LimbIK:
             for q3 in (math.acos(c3), -math.acos(c3)):
                 q2 = phi - math.atan2(L2 * math.sin(q3), L1 + L2 * math.cos(q3))
                 R2 = axis_rotation_lists(a2, q2 + q3)
-                R3 = [[R1[r][0] * R2[0][c] + R1[r][1] * R2[1][c] + R1[r][2] * R2[2][c] for c in range(3)] for r in range(3)]
-                M = [[R3[0][r] * Rl[0][c] + R3[1][r] * Rl[1][c] + R3[2][r] * Rl[2][c] for c in range(3)] for r in range(3)]
+                R3 = [
+                    [
+                        R1[r][0] * R2[0][c] + R1[r][1] * R2[1][c] + R1[r][2] * R2[2][c]
+                        for c in range(3)
+                    ]
+                    for r in range(3)
+                ]
+                M = [
+                    [
+                        R3[0][r] * Rl[0][c] + R3[1][r] * Rl[1][c] + R3[2][r] * Rl[2][c]
+                        for c in range(3)
+                    ]
+                    for r in range(3)
+                ]
                 wa = math.atan2(-eps * M[j][k], M[k][k])
                 wb = math.asin(min(1.0, max(-1.0, eps * M[i][k])))
                 wc = math.atan2(-eps * M[i][j], M[i][i])
@@ -278,7 +305,7 @@ class LimbIK:
         return None if best is None else np.array(best)
 
     @cached_property
-    def _scalar(self) -> dict:
+    def _scalar(self) -> dict[str, Any]:
         """The limb's constants as plain floats for :meth:`solve_one`."""
         kin = self.kin
         return {
@@ -342,7 +369,9 @@ class LimbIK:
         valid = np.all(in_base | in_minus | in_plus, axis=-1)
         return fitted, valid
 
-    def _select(self, branches: np.ndarray, reachable: np.ndarray, q_ref: np.ndarray):
+    def _select(
+        self, branches: np.ndarray, reachable: np.ndarray, q_ref: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """The fitted branch nearest ``q_ref`` (:meth:`_fit`): q (n, 6) (NaN where none),
         ok (n,)."""
         n = len(branches)

@@ -39,15 +39,17 @@ def axis_rotation(axis: np.ndarray, angle: float) -> np.ndarray:
 
 def axis_rotations(axis: np.ndarray, angles: np.ndarray) -> np.ndarray:
     """(..., 3, 3) rotations by ``angles`` (...) [rad] about one unit ``axis``."""
-    return rotations_from(np.cos(angles), np.sin(angles), skew(np.asarray(axis, dtype=float)),
-                          np.outer(axis, axis))
+    return rotations_from(
+        np.cos(angles), np.sin(angles), skew(np.asarray(axis, dtype=float)), np.outer(axis, axis)
+    )
 
 
 def rotations_from(c: np.ndarray, s: np.ndarray, K: np.ndarray, kk: np.ndarray) -> np.ndarray:
     """Rodrigues from precomputed cosines and sines (...) and the axes' ``K`` and
     ``k k^T`` (broadcast against them): (..., 3, 3)."""
     c, s = np.asarray(c)[..., None, None], np.asarray(s)[..., None, None]
-    return c * np.eye(3) + s * K + (1.0 - c) * kk
+    out: np.ndarray = c * np.eye(3) + s * K + (1.0 - c) * kk
+    return out
 
 
 def axis_rotation_lists(axis: list[float], angle: float) -> list[list[float]]:

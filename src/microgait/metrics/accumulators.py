@@ -72,6 +72,9 @@ class MovingDifference:
 
 class _MagnitudeStats:
     __slots__ = ("n", "peak", "sum_sq")
+    n: int
+    peak: float
+    sum_sq: float
 
     def add_many(self, magnitudes: np.ndarray) -> None:
         if len(magnitudes):

@@ -50,6 +50,7 @@ MAX_BLEND_FRACTION = 0.5
 SMOOTHSTEP_PEAK_SLOPE = 1.5
 """Peak of d/dx (3x² − 2x³) = 6x(1 − x) on [0, 1], at x = 1/2 [-]: s̈_max = 1.5 v_c / T_b."""
 
+
 def _check_blend_fraction(blend_fraction: float) -> float:
     value = float(blend_fraction)
     if not 0.0 < value <= MAX_BLEND_FRACTION:

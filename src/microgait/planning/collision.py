@@ -43,7 +43,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from microgait.kinematics.limb import EE, HIP, KNEE, WRIST, ChainPoints, limb_points
+from microgait.kinematics.limb import EE, HIP, KNEE, WRIST, ChainPoints
 from microgait.robots.spec import RobotSpec
 
 #: Link 3 capsule radius as a fraction of ``link_radius_m`` (as in the MJCF).

@@ -96,7 +96,9 @@ def swing_time(gait: GaitParams, lengths: np.ndarray, k: float, alpha: float) ->
     """Stride duration of the swings alone for a time scale k and overlap alpha [s]."""
     t_g = gait.release_time_s + gait.grasp_time_s
     n = len(lengths)
-    return t_g * (n - alpha * _n_pairs(n)) + k * (lengths.sum() - alpha * _pair_min_lengths(lengths))
+    return t_g * (n - alpha * _n_pairs(n)) + k * (
+        lengths.sum() - alpha * _pair_min_lengths(lengths)
+    )
 
 
 def optimal_overlap(gait: GaitParams, lengths: np.ndarray, base_duration_s: float) -> float:
@@ -141,7 +143,9 @@ def build_schedule(
         else:
             starts[i] = t
         t = starts[i] + durations[i]
-    return SwingSchedule(order, alpha, float(k), durations, starts, float(t), t_swing > base_duration_s)
+    return SwingSchedule(
+        order, alpha, float(k), durations, starts, float(t), t_swing > base_duration_s
+    )
 
 
 def _quadrant(robot: RobotSpec) -> dict[tuple[str, str], str]:
@@ -149,7 +153,9 @@ def _quadrant(robot: RobotSpec) -> dict[tuple[str, str], str]:
         raise ConfigError("gait.swing_order", "amble and trot are defined for quadrupeds only")
     out: dict[tuple[str, str], str] = {}
     for side in ("left", "right"):
-        limbs = sorted((l for l in robot.limbs if l.side == side), key=lambda l: l.mount_position_m[0])
+        limbs = sorted(
+            (l for l in robot.limbs if l.side == side), key=lambda l: l.mount_position_m[0]
+        )
         if len(limbs) != 2:
             raise ConfigError("gait.swing_order", "amble and trot need two limbs per side")
         out[(side, "hind")], out[(side, "front")] = limbs[0].name, limbs[1].name

@@ -31,7 +31,9 @@ def plot_stride(plan: StridePlan, course: Course, path: str | Path, title: str =
         y = len(order) - 1 - row
         ax_h.add_patch(Rectangle((0, y - 0.35), plan.duration_s, 0.7, color="#e8f5e9", lw=0))
         for k in range(5):
-            ax_h.add_patch(Rectangle((st[k], y - 0.35), st[k + 1] - st[k], 0.7, color=_STAGE_COLOURS[k], lw=0))
+            ax_h.add_patch(
+                Rectangle((st[k], y - 0.35), st[k + 1] - st[k], 0.7, color=_STAGE_COLOURS[k], lw=0)
+            )
         ax_h.text(st[0], y + 0.42, f"swing #{row + 1}", fontsize=8, va="bottom")
     ax_h.set_yticks(range(len(order)), [f"{n}" for n in reversed(order)])
     ax_h.set_xlim(0, plan.duration_s)

@@ -166,10 +166,33 @@ class GaitParams(BaseModel):
         DEFAULT_KD_PER_S
     )
     """Computed-torque derivative gain (inertia-scaled) [1/s]."""
-    monitor_contact_model: Literal["gripper", "point"] = "gripper"
-    """The wrench monitor's feasible set: "gripper" (point contacts plus each engaged
-    gripper's patch moment, derated for load sharing: calibrated against simulated
-    detachment, ``microgait probe-monitor``) or "point" (the score's point-contact set)."""
+    monitor_contact_model: Literal["compliant", "gripper", "point"] = "compliant"
+    """The wrench monitor's feasible set (docs/wrench.md): "compliant" (the load follows
+    the stance limbs' stiffness and every engaged gripper stays within its own capacity;
+    calibrated against simulated detachment, ``microgait probe-monitor``), "gripper"
+    (point contacts plus each engaged gripper's patch moment, derated for load sharing;
+    the earlier calibration) or "point" (the score's point-contact set)."""
+    monitor_friction: Annotated[float, Strict(), Field(gt=0.0, le=5.0, allow_inf_nan=False)] = (
+        MONITOR_FRICTION
+    )
+    """Compliant model: an engaged gripper's effective friction coefficient [-]."""
+    monitor_tipping_moment_nm: Annotated[
+        float, Strict(), Field(ge=0.0, le=10000.0, allow_inf_nan=False)
+    ] = MONITOR_TIPPING_MOMENT_NM
+    """Compliant model: an engaged gripper's tipping-moment capacity [N m] (an effective
+    value for the probe's 0.5 s pulse, docs/wrench.md)."""
+    monitor_torsion_arm_m: Annotated[
+        float, Strict(), Field(ge=0.0, le=1.0, allow_inf_nan=False)
+    ] = MONITOR_TORSION_ARM_M
+    """Compliant model: torsion capacity per newton of (grasp + normal) force [m]."""
+    monitor_moment_stiffness_m2: Annotated[
+        float, Strict(), Field(gt=0.0, le=10.0, allow_inf_nan=False)
+    ] = MONITOR_MOMENT_STIFFNESS_M2
+    """Compliant model: the limbs' rotational over tangential stiffness [m^2]."""
+    monitor_normal_stiffness_ratio: Annotated[
+        float, Strict(), Field(gt=0.0, le=1000.0, allow_inf_nan=False)
+    ] = MONITOR_NORMAL_STIFFNESS_RATIO
+    """Compliant model: the limbs' normal over tangential stiffness [-]."""
     monitor_patch_moment_nm: PerGraspCount = MONITOR_PATCH_MOMENT_NM
     """Effective moment capacity of an engaged gripper's patch in the monitor's set, for
     stances of 2 (or fewer), 3 and 4+ engaged grippers [N m]."""
@@ -177,9 +200,9 @@ class GaitParams(BaseModel):
     """Load-sharing derating of the monitor's set in force, for 2, 3 and 4+ grasps [-]."""
     monitor_torque_derating: PerGraspDerating = MONITOR_TORQUE_DERATING
     """Load-sharing derating of the monitor's set in torque, for 2, 3 and 4+ grasps [-]."""
-    monitor_window_s: Annotated[
-        float, Strict(), Field(ge=0.001, le=5.0, allow_inf_nan=False)
-    ] = MONITOR_WINDOW_S
+    monitor_window_s: Annotated[float, Strict(), Field(ge=0.001, le=5.0, allow_inf_nan=False)] = (
+        MONITOR_WINDOW_S
+    )
     """Averaging window of the motion wrench the monitor checks [s]: the momentum change
     over it. The probe's load pulse (0.5 s) is the timescale its calibration holds for;
     the whole-body wrench metric keeps the paper's 0.1 s."""
@@ -194,9 +217,9 @@ class GaitParams(BaseModel):
     score_w_b: ScoreWeight = 1.0 / 3.0
     """Weights of the score's three terms, Eq. (2) [-] (at least one > 0)."""
     score_dx_m: Annotated[float, Strict(), Field(ge=0.0, le=1.0, allow_inf_nan=False)] = 0.01
-    score_dtheta_rad: Annotated[
-        float, Strict(), Field(ge=0.0, le=math.pi, allow_inf_nan=False)
-    ] = 0.01
+    score_dtheta_rad: Annotated[float, Strict(), Field(ge=0.0, le=math.pi, allow_inf_nan=False)] = (
+        0.01
+    )
 
     @field_validator("overlap", mode="before")
     @classmethod
@@ -251,7 +274,9 @@ def gait_from_dict(data: dict[str, Any], field_prefix: str = "gait") -> GaitPara
 def condition_params(name: str, overrides: dict[str, Any] | None = None) -> GaitParams:
     """Gait parameters of a named condition, with optional overrides (``--set``)."""
     if name not in CONDITIONS:
-        raise ConfigError("condition", f"unknown condition {name!r} (one of {', '.join(CONDITIONS)})")
+        raise ConfigError(
+            "condition", f"unknown condition {name!r} (one of {', '.join(CONDITIONS)})"
+        )
     return gait_from_dict({**CONDITIONS[name], **(overrides or {})})
 
 

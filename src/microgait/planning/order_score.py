@@ -22,6 +22,7 @@ frame.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -30,6 +31,18 @@ from microgait.planning.gait import GaitParams
 from microgait.planning.swing import SwingPlan, plan_swing
 from microgait.robots.spec import RobotSpec
 from microgait.wrench import ContactModel, DisturbanceDirections, ScoreParams, score_configurations
+
+if TYPE_CHECKING:
+    from microgait.courses.anchors import Anchor
+    from microgait.planning.base_trajectory import BaseTrajectory
+    from microgait.planning.coordination import SwingSchedule
+    from microgait.planning.stride import StanceState
+
+#: One schedule to score: its swing schedule, the stance it starts from, the targets, the
+#: base trajectory and the swings.
+ScoreJob = tuple["SwingSchedule", "StanceState", dict[str, "Anchor"], "BaseTrajectory", dict[str, SwingPlan]]
+#: A contact configuration in a stride: (t0 [s], t1 [s], score [J]).
+Configuration = tuple[float, float, float]
 
 #: Samples per swing used to collect its swing-induced wrench directions.
 SWING_DIRECTION_SAMPLES = 12
@@ -69,7 +82,7 @@ class OrderScorer:
         return samples.positions, -samples.accelerations
 
     @staticmethod
-    def _base_directions(R_mid: np.ndarray, base) -> DisturbanceDirections:
+    def _base_directions(R_mid: np.ndarray, base: BaseTrajectory) -> DisturbanceDirections:
         """U_b of a stride in the base frame ``R_mid`` at its middle."""
         d = (base.p1 - base.p0) @ R_mid
         axis = base.rotvec_world @ R_mid
@@ -78,7 +91,9 @@ class OrderScorer:
         return DisturbanceDirections(force=force, torque=torque)
 
     # -- configurations ----------------------------------------------------------------
-    def _unique_configurations(self, jobs) -> tuple[list[tuple], list[list[tuple]]]:
+    def _unique_configurations(
+        self, jobs: Sequence[ScoreJob]
+    ) -> tuple[list[tuple[Any, ...]], list[list[tuple[Any, ...]]]]:
         """The distinct configurations of many schedules and where each schedule uses them.
 
         A configuration is identified by its job's stance, targets, base trajectory and
@@ -109,7 +124,7 @@ class OrderScorer:
         return unique, per_job
 
     def _base_frames(
-        self, jobs, unique
+        self, jobs: Sequence[ScoreJob], unique: list[tuple[Any, ...]]
     ) -> tuple[np.ndarray, np.ndarray, list[DisturbanceDirections | None]]:
         """Base poses at the configurations' interval middles and each job's U_b.
 
@@ -136,14 +151,23 @@ class OrderScorer:
                 base_dirs[c] = directions
         return positions, rotations, base_dirs
 
-    def _contact_rows(self, jobs, unique, base_p, base_R) -> tuple[np.ndarray, np.ndarray, list]:
+    def _contact_rows(
+        self,
+        jobs: Sequence[ScoreJob],
+        unique: list[tuple[Any, ...]],
+        base_p: np.ndarray,
+        base_R: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray, list[list[int]]]:
         """Pool of every configuration's contacts, each in its configuration's base frame.
 
         Returns:
             (N, 3) positions, (N, 3) normals and, per configuration, its pool rows.
         """
         anchors: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # id -> position, normal
-        points, normals, owner, subsets = [], [], [], []
+        points: list[np.ndarray] = []
+        normals: list[np.ndarray] = []
+        owner: list[int] = []
+        subsets: list[list[int]] = []
         for c, (j, _, _, swinging, done) in enumerate(unique):
             _, stance, targets, _, _ = jobs[j]
             subset = []
@@ -163,7 +187,13 @@ class OrderScorer:
         positions = np.einsum("ni,nij->nj", np.array(points) - base_p[owner], R)
         return positions, np.einsum("ni,nij->nj", np.array(normals), R), subsets
 
-    def _swing_rows(self, jobs, unique, base_p, base_R) -> list[DisturbanceDirections | None]:
+    def _swing_rows(
+        self,
+        jobs: Sequence[ScoreJob],
+        unique: list[tuple[Any, ...]],
+        base_p: np.ndarray,
+        base_R: np.ndarray,
+    ) -> list[DisturbanceDirections | None]:
         """U_s of every configuration, in its base frame (None where no limb swings).
 
         The rows are the sampled forces of the limbs swinging in it and their moments
@@ -204,7 +234,7 @@ class OrderScorer:
             first += count
         return out
 
-    def _score_many(self, jobs):
+    def _score_many(self, jobs: Sequence[ScoreJob]) -> list[list[Configuration]]:
         """Score the configurations of many schedules in one batched call.
 
         Distinct configurations are scored once; the pool holds each one's contacts in its
@@ -232,7 +262,14 @@ class OrderScorer:
         total = sum(t1 - t0 for t0, t1, _ in configs)
         return sum((t1 - t0) * s for t0, t1, s in configs) / total if total > 0 else float("nan")
 
-    def stride_score(self, schedule, stance, targets, base, swings):
+    def stride_score(
+        self,
+        schedule: SwingSchedule,
+        stance: StanceState,
+        targets: dict[str, Anchor],
+        base: BaseTrajectory,
+        swings: dict[str, SwingPlan],
+    ) -> tuple[float, list[Configuration]]:
         """Duration-weighted score of one planned stride and its configurations."""
         configs = self._score_many([(schedule, stance, targets, base, swings)])[0]
         return self._weighted(configs), configs
@@ -240,12 +277,12 @@ class OrderScorer:
     def scores(
         self,
         orders: Sequence[tuple[str, ...]],
-        stance,
-        targets,
-        target_poses,
+        stance: StanceState,
+        targets: dict[str, Anchor],
+        target_poses: dict[str, tuple[np.ndarray, np.ndarray]],
         lengths: dict[str, float],
         lifts: dict[str, float],
-        base_for: Callable[[float], object],
+        base_for: Callable[[float], BaseTrajectory],
         base_duration_s: float,
     ) -> list[float]:
         """Duration-weighted contact configuration score of every order.
@@ -261,13 +298,19 @@ class OrderScorer:
             p_t, R_t = target_poses[name]
             duration = gait.release_time_s + gait.grasp_time_s + lengths[name]
             nominal_swings[name] = plan_swing(
-                c.position, c.rotation, p_t, R_t,
-                clearance_m=gait.swing_clearance_m, lift_m=lifts[name],
-                preload_m=gait.approach_preload_m, release_time_s=gait.release_time_s,
-                grasp_time_s=gait.grasp_time_s, swing_duration_s=duration,
+                c.position,
+                c.rotation,
+                p_t,
+                R_t,
+                clearance_m=gait.swing_clearance_m,
+                lift_m=lifts[name],
+                preload_m=gait.approach_preload_m,
+                release_time_s=gait.release_time_s,
+                grasp_time_s=gait.grasp_time_s,
+                swing_duration_s=duration,
             )
-        bases: dict[float, object] = {}
-        jobs = []
+        bases: dict[float, BaseTrajectory] = {}
+        jobs: list[ScoreJob] = []
         for order in orders:
             schedule = build_schedule(order, lengths, gait, base_duration_s)
             duration = schedule.stride_duration_s
@@ -276,7 +319,7 @@ class OrderScorer:
             jobs.append((schedule, stance, targets, bases[duration], nominal_swings))
         return [self._weighted(c) for c in self._score_many(jobs)]
 
-    def rank(self, orders: Sequence[tuple[str, ...]], *args) -> list[tuple[str, ...]]:
+    def rank(self, orders: Sequence[tuple[str, ...]], *args: Any) -> list[tuple[str, ...]]:
         """Orders sorted by decreasing score (stable: ties keep the enumeration order)."""
         scores = self.scores(orders, *args)
         ranked = sorted(range(len(orders)), key=lambda i: -scores[i])

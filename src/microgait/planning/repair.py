@@ -177,10 +177,15 @@ def try_orders(
         changes = list(modifications)
         if order != orders[0]:
             first = problems[0]
-            changes.append(Modification(
-                -1, first.limb, first.kind.value, from_order=order_name(orders[0]),
-                to_order=order_name(order),
-            ))
+            changes.append(
+                Modification(
+                    -1,
+                    first.limb,
+                    first.kind.value,
+                    from_order=order_name(orders[0]),
+                    to_order=order_name(order),
+                )
+            )
         return dataclasses.replace(outcome, modifications=changes)
     return problems
 
@@ -225,11 +230,14 @@ def modify_plan(
         targets, mods = queue.pop(0)
         if not valid(targets):
             ids = ", ".join(f"{n} {a.id}" for n, a in targets.items())
-            problems.append(PlanIssue(
-                PlanProblem.ASSIGNMENT, "",
-                f"targets ({ids}): limbs of one side would share an anchor or swap "
-                "their front-to-back order",
-            ))
+            problems.append(
+                PlanIssue(
+                    PlanProblem.ASSIGNMENT,
+                    "",
+                    f"targets ({ids}): limbs of one side would share an anchor or swap "
+                    "their front-to-back order",
+                )
+            )
             continue
         result = plan_targets(targets, mods)
         if not isinstance(result, list):

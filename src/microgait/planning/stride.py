@@ -18,8 +18,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from microgait.kinematics.ik import LimbIK
 from microgait.courses.anchors import Anchor, Course
+from microgait.kinematics.ik import LimbIK
 from microgait.outcome import FailureReason
 from microgait.planning.base_trajectory import BaseTrajectory, TrapezoidProfile
 from microgait.planning.collision import SelfCollisionChecker, point_box_distances
@@ -40,7 +40,6 @@ from microgait.planning.repair import (
     Targets,
     alternative_anchors,
     modify_plan,
-    order_name,
     try_orders,
 )
 from microgait.planning.stride_goal import base_pose_from_contacts, grasp_frame
@@ -100,6 +99,10 @@ class StridePlan:
         return self.schedule.stride_duration_s
 
 
+#: Per limb, a gripper target pose: position (3,) [m] and rotation (3, 3), world frame.
+Poses = dict[str, tuple[np.ndarray, np.ndarray]]
+
+
 def select_targets(
     course: Course, robot: RobotSpec, contacts: dict[str, LimbContact], stride_length_m: float
 ) -> dict[str, Anchor]:
@@ -112,7 +115,9 @@ def select_targets(
         # an anchor another limb is holding is not a suitable target
         ahead = [a for a in course.side(limb.side) if a.pair > current.pair and a.id not in held]
         if not ahead:
-            raise PlanningFailure(FailureReason.PLANNING, f"limb {limb.name}: no anchor ahead (end of course)")
+            raise PlanningFailure(
+                FailureReason.PLANNING, f"limb {limb.name}: no anchor ahead (end of course)"
+            )
         goal_x = current.position[0] + stride_length_m
         targets[limb.name] = min(ahead, key=lambda a: abs(a.position[0] - goal_x))
     return targets
@@ -218,8 +223,14 @@ class StridePlanner:
             current = stance.contacts[limb].anchor
             goal_x = float(current.position[0]) + gait.stride_length_m
             return alternative_anchors(
-                self.course, self.robot, limb, current, targets[limb], goal_x,
-                gait.repair_radius_m, held,
+                self.course,
+                self.robot,
+                limb,
+                current,
+                targets[limb],
+                goal_x,
+                gait.repair_radius_m,
+                held,
             )
 
         return modify_plan(
@@ -242,14 +253,22 @@ class StridePlanner:
             orders = [self.fixed_order]
         else:
             scores = self.scorer.scores(
-                self.orders, stance, targets, setup.poses, setup.lengths, setup.lifts,
-                setup.base_for, setup.base_duration,
+                self.orders,
+                stance,
+                targets,
+                setup.poses,
+                setup.lengths,
+                setup.lifts,
+                setup.base_for,
+                setup.base_duration,
             )
             self.last_order_scores = dict(zip(self.orders, scores))
             ranked = sorted(range(len(self.orders)), key=lambda i: -scores[i])
             orders = [self.orders[i] for i in ranked]
         return try_orders(
-            orders, lambda order: self._plan_order(stance, setup, order), mods,
+            orders,
+            lambda order: self._plan_order(stance, setup, order),
+            mods,
             self._check_deadline,
         )
 
@@ -278,25 +297,37 @@ class StridePlanner:
             lift, clearance = self._rail_safe_lift(c, anchor, p_t, R_t)
             if clearance < 0.0:
                 return PlanIssue(
-                    PlanProblem.RAIL_CLEARANCE, name,
+                    PlanProblem.RAIL_CLEARANCE,
+                    name,
                     f"limb {name}: its swing to anchor {anchor.id} passes through a handrail "
                     f"({clearance * 1000:.0f} mm) even with the largest transit lift",
                 )
             lifts[name] = lift
             lengths[name] = swing_path_length(
-                c.position, c.rotation, p_t, R_t, gait.swing_clearance_m, lift,
+                c.position,
+                c.rotation,
+                p_t,
+                R_t,
+                gait.swing_clearance_m,
+                lift,
                 gait.approach_preload_m,
             )
 
         def base_for(duration: float) -> BaseTrajectory:
             return BaseTrajectory(
-                stance.base_position, stance.base_rotation, goal_p, goal_R, duration,
+                stance.base_position,
+                stance.base_rotation,
+                goal_p,
+                goal_R,
+                duration,
                 gait.base_blend_fraction,
             )
 
         return TargetSetup(targets, poses, lengths, lifts, base_for, base_duration)
 
-    def _plan_order(self, stance: StanceState, setup: TargetSetup, order: Order) -> StridePlan | PlanIssue:
+    def _plan_order(
+        self, stance: StanceState, setup: TargetSetup, order: Order
+    ) -> StridePlan | PlanIssue:
         """The stride for one target set and one swing order, or its first problem."""
         gait = self.gait
         schedule = build_schedule(order, setup.lengths, gait, setup.base_duration)
@@ -307,7 +338,10 @@ class StridePlanner:
             p_t, R_t = setup.poses[name]
             start, end = schedule.swing_window(name)
             swings[name] = plan_swing(
-                c.position, c.rotation, p_t, R_t,
+                c.position,
+                c.rotation,
+                p_t,
+                R_t,
                 clearance_m=gait.swing_clearance_m,
                 lift_m=setup.lifts[name],
                 preload_m=gait.approach_preload_m,
@@ -328,14 +362,17 @@ class StridePlanner:
         if not report.ok:
             limb = str(report.worst_pair[0]).split(".")[0] if report.worst_pair else ""
             return PlanIssue(
-                PlanProblem.SELF_COLLISION, limb,
+                PlanProblem.SELF_COLLISION,
+                limb,
                 f"self-collision {report.worst_pair} ({report.min_clearance_m * 1000:.0f} mm)",
             )
         score, configs = self.scorer.stride_score(schedule, stance, setup.targets, base, swings)
         return StridePlan(schedule, base, swings, setup.targets, times, q, score, configs)
 
     # -- handrail clearance -------------------------------------------------------------
-    def _rail_safe_lift(self, contact: LimbContact, target: Anchor, p_t, R_t) -> tuple[float, float]:
+    def _rail_safe_lift(
+        self, contact: LimbContact, target: Anchor, p_t: np.ndarray, R_t: np.ndarray
+    ) -> tuple[float, float]:
         """Transit lift that keeps the gripper sphere RAIL_CLEARANCE_M from every other rail.
 
         Starts from the nominal lift; while the sampled swing (sigma_2 to sigma_4) comes
@@ -358,8 +395,14 @@ class StridePlanner:
         clearance = -np.inf
         for _ in range(_LIFT_ITERATIONS):
             points, stage, u_of = swing_path_points(
-                contact.position, contact.rotation, p_t, R_t, gait.swing_clearance_m, lift,
-                gait.approach_preload_m, _CLEARANCE_SAMPLES,
+                contact.position,
+                contact.rotation,
+                p_t,
+                R_t,
+                gait.swing_clearance_m,
+                lift,
+                gait.approach_preload_m,
+                _CLEARANCE_SAMPLES,
             )
             local = np.einsum("rji,rnj->rni", rotations, points[None] - centres[:, None])
             gaps = point_box_distances(local, half) - self.gripper_offset  # (rails, samples)
@@ -390,7 +433,8 @@ class StridePlanner:
             return None
         limb = self.limb_names[j // 6]
         return PlanIssue(
-            PlanProblem.VELOCITY_LIMIT, limb,
+            PlanProblem.VELOCITY_LIMIT,
+            limb,
             f"limb {limb} joint {j % 6 + 1} at {speed[i, j]:.3g} rad/s exceeds its velocity "
             f"limit {self.velocity_limits[j]:.3g} rad/s at t={times[i]:.2f} s",
         )
@@ -400,7 +444,15 @@ class StridePlanner:
             raise PlanningFailure(FailureReason.TIMEOUT, "wall-time budget exceeded while planning")
 
     # -- low level ---------------------------------------------------------------------
-    def _limb_poses_world(self, name, times, stance, schedule, swings, target_poses):
+    def _limb_poses_world(
+        self,
+        name: str,
+        times: np.ndarray,
+        stance: StanceState,
+        schedule: SwingSchedule,
+        swings: dict[str, SwingPlan],
+        target_poses: Poses,
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Planned end-effector poses (n, 3), (n, 3, 3) of limb ``name`` at stride times."""
         start, end = schedule.swing_window(name)
         n = len(times)
@@ -418,8 +470,16 @@ class StridePlanner:
         return positions, rotations
 
     def _solve_all(
-        self, times, base, stance, schedule, swings, target_poses, with_conditioning, dense=True
-    ):
+        self,
+        times: np.ndarray,
+        base: BaseTrajectory,
+        stance: StanceState,
+        schedule: SwingSchedule,
+        swings: dict[str, SwingPlan],
+        target_poses: Poses,
+        with_conditioning: bool,
+        dense: bool = True,
+    ) -> tuple[np.ndarray, tuple[int, str, str] | None, dict[str, np.ndarray | None]]:
         """Whole-body IK at many stride times.
 
         Returns:
@@ -439,7 +499,9 @@ class StridePlanner:
             ik = self.iks[name]
             q0 = stance.q[6 * k : 6 * k + 6]
             # continuity: each sample's branch near its predecessor's solution
-            qk, ok, cond = ik.solve_continuous(P_base, R_base, q0, _BRANCH_PASSES, with_conditioning)
+            qk, ok, cond = ik.solve_continuous(
+                P_base, R_base, q0, _BRANCH_PASSES, with_conditioning
+            )
             if not ok.all():
                 i = int(np.flatnonzero(~ok)[0])
                 if failure is None or i < failure[0]:
@@ -454,31 +516,51 @@ class StridePlanner:
                 failure = (i, limb, "IK branch switch")
         return q, failure, conds
 
-    def _key_stage_problem(self, stance, schedule, base, swings, target_poses):
+    def _key_stage_problem(
+        self,
+        stance: StanceState,
+        schedule: SwingSchedule,
+        base: BaseTrajectory,
+        swings: dict[str, SwingPlan],
+        target_poses: Poses,
+    ) -> PlanIssue | None:
         """Full-body IK at every swing-stage boundary; (kind, limb, text) on failure."""
-        times = np.array(sorted(
-            {
-                float(schedule.swing_window(n)[0] + s)
-                for n in self.limb_names
-                for s in swings[n].stage_times
-            }
-        ))
-        q, failure, conds = self._solve_all(
+        times = np.array(
+            sorted(
+                {
+                    float(schedule.swing_window(n)[0] + s)
+                    for n in self.limb_names
+                    for s in swings[n].stage_times
+                }
+            )
+        )
+        _, failure, conds = self._solve_all(
             times, base, stance, schedule, swings, target_poses, True, dense=False
         )
         if failure is not None:
             i, limb, why = failure
-            return PlanIssue(PlanProblem.IK_FAILURE, limb, f"limb {limb} {why} at t={times[i]:.2f} s")
+            return PlanIssue(
+                PlanProblem.IK_FAILURE, limb, f"limb {limb} {why} at t={times[i]:.2f} s"
+            )
         for name, cond in conds.items():
-            if (cond < self.gait.singularity_threshold).any():
+            assert cond is not None  # computed with the conditioning
+            if np.any(cond < self.gait.singularity_threshold):
                 i = int(np.argmin(cond))
                 return PlanIssue(
-                    PlanProblem.NEAR_SINGULAR, name,
+                    PlanProblem.NEAR_SINGULAR,
+                    name,
                     f"limb {name} near-singular at t={times[i]:.2f} s (key stage)",
                 )
         return None
 
-    def _whole_body_ik(self, stance, schedule, base, swings, target_poses):
+    def _whole_body_ik(
+        self,
+        stance: StanceState,
+        schedule: SwingSchedule,
+        base: BaseTrajectory,
+        swings: dict[str, SwingPlan],
+        target_poses: Poses,
+    ) -> tuple[np.ndarray, np.ndarray, PlanIssue | None]:
         duration = schedule.stride_duration_s
         n = max(2, int(np.ceil(duration * self.gait.planning_rate_hz)) + 1)
         if n > MAX_PLAN_SAMPLES:
@@ -492,8 +574,14 @@ class StridePlanner:
         q, failure, _ = self._solve_all(times, base, stance, schedule, swings, target_poses, False)
         if failure is not None:
             i, limb, why = failure
-            kind = PlanProblem.BRANCH_SWITCH if why == "IK branch switch" else PlanProblem.IK_FAILURE
-            return times, q, PlanIssue(
-                kind, limb, f"limb {limb} {why} at t={times[i]:.2f} s (between key stages)"
+            kind = (
+                PlanProblem.BRANCH_SWITCH if why == "IK branch switch" else PlanProblem.IK_FAILURE
+            )
+            return (
+                times,
+                q,
+                PlanIssue(
+                    kind, limb, f"limb {limb} {why} at t={times[i]:.2f} s (between key stages)"
+                ),
             )
         return times, q, None

@@ -61,8 +61,8 @@ def base_pose_from_contacts(
     """
     points = np.asarray(points, dtype=float)
     centroid, z_axis = fit_plane(points)
-    sides = np.asarray(sides)
-    headings = [side_heading(points[sides == s]) for s in ("left", "right")]
+    side_array = np.asarray(sides)
+    headings = [side_heading(points[side_array == s]) for s in ("left", "right")]
     bisector = headings[0] + headings[1]
     x_axis = bisector - (bisector @ z_axis) * z_axis
     x_axis /= np.linalg.norm(x_axis)

@@ -75,6 +75,8 @@ _ZERO_LENGTH_M = 1e-12
 """Transit lengths below this are treated as zero [m]."""
 _ZERO_ANGLE_RAD = 1e-9
 """Rotations between the grasp frames below this are treated as none [rad]."""
+
+
 def _as_length(value: float, name: str, *, positive: bool) -> float:
     number = float(value)
     ok = number > 0.0 if positive else number >= 0.0
@@ -405,7 +407,9 @@ class SwingPlan:
         """Largest end-effector speed over the swing [m/s]."""
         times = self.stage_times
         move = self.swing_duration_s - self.release_time_s - self.grasp_time_s
-        straight_peak = QUINTIC_PEAK_RATE * self.stage_distances[RETREAT - 1 : APPROACH].sum() / move
+        straight_peak = (
+            QUINTIC_PEAK_RATE * self.stage_distances[RETREAT - 1 : APPROACH].sum() / move
+        )
         if self.stage_distances[TRANSIT - 1] <= 0.0:
             return straight_peak
         transit_peak = self._transit.peak_rate() / (times[TRANSIT] - times[RETREAT])

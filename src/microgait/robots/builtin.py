@@ -34,7 +34,8 @@ def load_robot(name_or_path: str) -> RobotSpec:
     if name_or_path.endswith(".toml"):
         return load_robot_toml(name_or_path)
     raise ConfigError(
-        "robot", f"unknown robot {name_or_path!r} (built-ins: {', '.join(BUILTIN_ROBOTS)}, or a .toml file)"
+        "robot",
+        f"unknown robot {name_or_path!r} (built-ins: {', '.join(BUILTIN_ROBOTS)}, or a .toml file)",
     )
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 
 @dataclass(frozen=True)
@@ -16,12 +17,12 @@ class MassPart:
     inertia: np.ndarray
 
 
-def solid_sphere(mass: float, radius: float, centre) -> MassPart:
+def solid_sphere(mass: float, radius: float, centre: ArrayLike) -> MassPart:
     """Uniform solid sphere: I = 2/5 m r^2."""
     return MassPart(mass, np.asarray(centre, float), np.eye(3) * 0.4 * mass * radius**2)
 
 
-def rod(mass: float, start, end, radius: float = 0.0) -> MassPart:
+def rod(mass: float, start: ArrayLike, end: ArrayLike, radius: float = 0.0) -> MassPart:
     """Uniform cylinder from ``start`` to ``end`` (radius 0: a thin rod, I = m L^2 / 12)."""
     start, end = np.asarray(start, float), np.asarray(end, float)
     axis = end - start
@@ -36,7 +37,7 @@ def rod(mass: float, start, end, radius: float = 0.0) -> MassPart:
 def combine(parts: list[MassPart]) -> MassPart:
     """Total mass, COM and inertia about that COM (parallel-axis theorem)."""
     mass = sum(p.mass for p in parts)
-    com = sum(p.mass * p.com for p in parts) / mass
+    com: np.ndarray = sum((p.mass * p.com for p in parts), np.zeros(3)) / mass
     inertia = np.zeros((3, 3))
     for p in parts:
         r = p.com - com
@@ -44,9 +45,9 @@ def combine(parts: list[MassPart]) -> MassPart:
     return MassPart(mass, com, inertia)
 
 
-def box(mass: float, size) -> MassPart:
+def box(mass: float, size: ArrayLike) -> MassPart:
     """Uniform box with full extents ``size`` (3,) centred at the origin."""
-    x, y, z = size
+    x, y, z = (float(v) for v in np.asarray(size, dtype=float))
     return MassPart(
         mass, np.zeros(3), np.diag([y * y + z * z, x * x + z * z, x * x + y * y]) * mass / 12.0
     )

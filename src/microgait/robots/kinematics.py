@@ -5,6 +5,10 @@ from microgait.kinematics.limb import LimbFrames, LimbKinematics, conditionings,
 from microgait.kinematics.rotation import axis_rotation, axis_rotations
 
 __all__ = [
-    "LimbFrames", "LimbKinematics", "axis_rotation", "axis_rotations", "conditionings",
+    "LimbFrames",
+    "LimbKinematics",
+    "axis_rotation",
+    "axis_rotations",
+    "conditionings",
     "jacobians",
 ]

@@ -130,7 +130,9 @@ def _add_limb(
         ),
     ]
     parent = base.add_body(
-        name=f"{limb.name}_mount", pos=list(limb.mount_position_m), quat=_yaw_quat(limb.mount_yaw_deg)
+        name=f"{limb.name}_mount",
+        pos=list(limb.mount_position_m),
+        quat=_yaw_quat(limb.mount_yaw_deg),
     )
     parent.add_site(name=f"{limb.name}_hip", size=[0.01, 0, 0], group=4)
     for index, (offset, parts, link_length) in enumerate(layout, start=1):
@@ -157,7 +159,14 @@ def _add_limb(
                 default=spec.find_default("visual"),
                 type=mujoco.mjtGeom.mjGEOM_CAPSULE,
                 # link 3 stops at the gripper sphere, out of the rangefinder's view
-                fromto=[0, 0, 0, 0, 0, -(link_length - (robot.gripper.sphere_radius_m if index == 6 else 0.0))],
+                fromto=[
+                    0,
+                    0,
+                    0,
+                    0,
+                    0,
+                    -(link_length - (robot.gripper.sphere_radius_m if index == 6 else 0.0)),
+                ],
                 size=[limb.link_radius_m * (0.6 if index == 6 else 1.0), 0, 0],
                 rgba=list(_LINK_RGBA),
             )
@@ -186,7 +195,9 @@ def _add_body_collision(
     L1, L2, L3 = limb.link_lengths_m
     j = limb.joints
     common = dict(
-        default=spec.find_default("collision"), contype=BODY_CONTYPE, conaffinity=BODY_CONAFFINITY,
+        default=spec.find_default("collision"),
+        contype=BODY_CONTYPE,
+        conaffinity=BODY_CONAFFINITY,
         condim=3,
     )
     balls = {
@@ -201,14 +212,19 @@ def _add_body_collision(
     }
     if index in balls:
         body.add_geom(
-            name=f"{limb.name}_c{index}_ball", type=mujoco.mjtGeom.mjGEOM_SPHERE,
-            size=[MOTOR_BALL_SCALE * balls[index], 0, 0], **common,
+            name=f"{limb.name}_c{index}_ball",
+            type=mujoco.mjtGeom.mjGEOM_SPHERE,
+            size=[MOTOR_BALL_SCALE * balls[index], 0, 0],
+            **common,
         )
     if index in links:
         length, radius = links[index]
         body.add_geom(
-            name=f"{limb.name}_c{index}_link", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-            fromto=[0, 0, 0, 0, 0, -length], size=[radius, 0, 0], **common,
+            name=f"{limb.name}_c{index}_link",
+            type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+            fromto=[0, 0, 0, 0, 0, -length],
+            size=[radius, 0, 0],
+            **common,
         )
 
 
@@ -293,9 +309,13 @@ def add_robot(
     base.add_site(name="base_site", size=[0.02, 0, 0], group=4)
     if limb_collisions:
         base.add_geom(
-            name="base_collision", default=spec.find_default("collision"),
-            type=mujoco.mjtGeom.mjGEOM_BOX, size=[s / 2.0 for s in robot.base.size_m],
-            contype=BODY_CONTYPE, conaffinity=BODY_CONAFFINITY, condim=3,
+            name="base_collision",
+            default=spec.find_default("collision"),
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[s / 2.0 for s in robot.base.size_m],
+            contype=BODY_CONTYPE,
+            conaffinity=BODY_CONAFFINITY,
+            condim=3,
         )
     for limb in robot.limbs:
         _add_limb(spec, base, robot, limb, limb_collisions)
@@ -335,12 +355,23 @@ def add_robot(
         )
         rangefinder.intprm[0] = 1  # data="dist": distance along the gripper axis [m]
     # whole-robot momentum: COM velocity and angular momentum about the COM
-    spec.add_sensor(name="robot_com_vel", type=mujoco.mjtSensor.mjSENS_SUBTREELINVEL,
-                    objtype=mujoco.mjtObj.mjOBJ_BODY, objname="base")
-    spec.add_sensor(name="robot_angmom", type=mujoco.mjtSensor.mjSENS_SUBTREEANGMOM,
-                    objtype=mujoco.mjtObj.mjOBJ_BODY, objname="base")
+    spec.add_sensor(
+        name="robot_com_vel",
+        type=mujoco.mjtSensor.mjSENS_SUBTREELINVEL,
+        objtype=mujoco.mjtObj.mjOBJ_BODY,
+        objname="base",
+    )
+    spec.add_sensor(
+        name="robot_angmom",
+        type=mujoco.mjtSensor.mjSENS_SUBTREEANGMOM,
+        objtype=mujoco.mjtObj.mjOBJ_BODY,
+        objname="base",
+    )
     for limb in robot.limbs:
-        for kind, sensor_type in (("force", mujoco.mjtSensor.mjSENS_FORCE), ("torque", mujoco.mjtSensor.mjSENS_TORQUE)):
+        for kind, sensor_type in (
+            ("force", mujoco.mjtSensor.mjSENS_FORCE),
+            ("torque", mujoco.mjtSensor.mjSENS_TORQUE),
+        ):
             spec.add_sensor(
                 name=f"{limb.name}_hip_{kind}",
                 type=sensor_type,
@@ -426,7 +457,7 @@ class RobotIndex:
             for i in range(1, 7)
         ]
 
-        def ids(objtype, names: Iterable[str]) -> np.ndarray:
+        def ids(objtype: mujoco.mjtObj, names: Iterable[str]) -> np.ndarray:
             return np.array([mujoco.mj_name2id(model, objtype, n) for n in names], dtype=int)
 
         names = robot.limb_names

@@ -22,12 +22,28 @@ _ATTRIBUTES: dict[str, dict[str, str]] = {
     "body": _POSE,
     # MuJoCo writes a body's compiled (principal) inertia: restored from the model
     "inertial": {"pos": "ipos", "quat": "iquat", "mass": "mass", "diaginertia": "inertia"},
-    "joint": {**_POSE, "axis": "axis", "range": "range", "armature": "armature",
-              "damping": "damping", "stiffness": "stiffness", "frictionloss": "frictionloss",
-              "ref": "ref", "springref": "springref"},
+    "joint": {
+        **_POSE,
+        "axis": "axis",
+        "range": "range",
+        "armature": "armature",
+        "damping": "damping",
+        "stiffness": "stiffness",
+        "frictionloss": "frictionloss",
+        "ref": "ref",
+        "springref": "springref",
+    },
     "freejoint": {},
-    "geom": {**_POSE, "size": "size", "fromto": "fromto", "friction": "friction",
-             "gap": "gap", "margin": "margin", "mass": "mass", "density": "density"},
+    "geom": {
+        **_POSE,
+        "size": "size",
+        "fromto": "fromto",
+        "friction": "friction",
+        "gap": "gap",
+        "margin": "margin",
+        "mass": "mass",
+        "density": "density",
+    },
     "site": {**_POSE, "size": "size"},
     "camera": {**_POSE, "fovy": "fovy"},
     "light": {"pos": "pos", "dir": "dir"},
@@ -56,9 +72,14 @@ def _restore_body(element: ET.Element, body: mujoco.MjsBody, model: mujoco.MjMod
     """Restore ``element`` (a ``<body>`` or ``<worldbody>``) and everything in it."""
     if element.tag == "body":
         _restore(element, body, _ATTRIBUTES["body"])
-    children = {"geom": iter(body.geoms), "site": iter(body.sites), "joint": iter(body.joints),
-                "camera": iter(body.cameras), "light": iter(body.lights),
-                "body": iter(body.bodies)}
+    children = {
+        "geom": iter(body.geoms),
+        "site": iter(body.sites),
+        "joint": iter(body.joints),
+        "camera": iter(body.cameras),
+        "light": iter(body.lights),
+        "body": iter(body.bodies),
+    }
     for child in element:
         if child.tag == "inertial":
             _restore(child, model.body(body.name), _ATTRIBUTES["inertial"])

@@ -219,7 +219,10 @@ class LimbSpec(_Frozen):
 
     def rotation_limb_to_base(self) -> np.ndarray:
         """(3, 3) rotation of the limb frame in the base frame."""
-        c, s = math.cos(math.radians(self.mount_yaw_deg)), math.sin(math.radians(self.mount_yaw_deg))
+        c, s = (
+            math.cos(math.radians(self.mount_yaw_deg)),
+            math.sin(math.radians(self.mount_yaw_deg)),
+        )
         return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
@@ -228,7 +231,9 @@ class RobotSpec(_Frozen):
 
     name: Annotated[
         str,
-        Field(min_length=1, max_length=MAX_ROBOT_NAME_CHARS, pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"),
+        Field(
+            min_length=1, max_length=MAX_ROBOT_NAME_CHARS, pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
+        ),
     ]
     """Robot name (used in model names, result keys and report file names)."""
     description: Annotated[str, Field(max_length=MAX_DESCRIPTION_CHARS)] = ""
@@ -364,7 +369,8 @@ def parse_toml(text: str, path: Path, field: str) -> dict[str, Any]:
     depth = toml_key_depth(text)
     if depth > MAX_TOML_KEY_DEPTH:
         raise ConfigError(
-            field, f"malformed TOML in {path}: a key {depth} levels deep (at most {MAX_TOML_KEY_DEPTH})"
+            field,
+            f"malformed TOML in {path}: a key {depth} levels deep (at most {MAX_TOML_KEY_DEPTH})",
         )
     try:
         return tomllib.loads(text)

@@ -76,10 +76,12 @@ def model_urdf(model: mujoco.MjModel, robot: RobotSpec) -> str:
     }
     effort_limit = _motor_effort_limits(model)
     root = ET.Element("robot", name=robot.name)
-    root.append(ET.Comment(
-        f" {robot.name}, written by microgait from its MuJoCo model. Units: m, kg, kg m^2, "
-        "rad, N m, rad/s. Floating base: the root link 'base' has no parent joint. "
-    ))
+    root.append(
+        ET.Comment(
+            f" {robot.name}, written by microgait from its MuJoCo model. Units: m, kg, kg m^2, "
+            "rad, N m, rad/s. Floating base: the root link 'base' has no parent joint. "
+        )
+    )
     # URDF puts a joint's axis through the child link's origin: a link frame is its body
     # frame moved to the joint anchor (jnt_pos, zero for microgait's robots).
     shift = np.zeros((model.nbody, 3))
@@ -110,17 +112,26 @@ def model_urdf(model: mujoco.MjModel, robot: RobotSpec) -> str:
             if jname not in effort_limit or jname not in velocity_limit:
                 raise ModelBuildError(f"joint {jname!r}: no motor or no velocity limit")
             ET.SubElement(
-                element, "limit",
-                lower=_num(model.jnt_range[joint][0]), upper=_num(model.jnt_range[joint][1]),
-                effort=_num(effort_limit[jname]), velocity=_num(velocity_limit[jname]),
+                element,
+                "limit",
+                lower=_num(model.jnt_range[joint][0]),
+                upper=_num(model.jnt_range[joint][1]),
+                effort=_num(effort_limit[jname]),
+                velocity=_num(velocity_limit[jname]),
             )
     for site in range(model.nsite):
         body = int(model.site_bodyid[site])
         name = _unique(names, model.site(site).name)
         ET.SubElement(root, "link", name=name)
         _add_joint(
-            root, names, model, None, name, model.body(body).name,
-            model.site_pos[site] - shift[body], _rotation(model.site_quat[site]),
+            root,
+            names,
+            model,
+            None,
+            name,
+            model.body(body).name,
+            model.site_pos[site] - shift[body],
+            _rotation(model.site_quat[site]),
         )
     ET.indent(root)
     return '<?xml version="1.0"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
@@ -176,8 +187,10 @@ def _add_joint(
         element.append(ET.Comment(f" MuJoCo armature {_num(model.dof_armature[dof])} kg m^2 "))
         ET.SubElement(element, "axis", xyz=_vec(model.jnt_axis[joint]))
         ET.SubElement(
-            element, "dynamics",
-            damping=_num(model.dof_damping[dof]), friction=_num(model.dof_frictionloss[dof]),
+            element,
+            "dynamics",
+            damping=_num(model.dof_damping[dof]),
+            friction=_num(model.dof_frictionloss[dof]),
         )
     return element
 
@@ -192,9 +205,14 @@ def _add_inertial(link: ET.Element, model: mujoco.MjModel, body: int, shift: np.
     ET.SubElement(inertial, "origin", xyz=_vec(model.body_ipos[body] - shift), rpy="0 0 0")
     ET.SubElement(inertial, "mass", value=_num(mass))
     ET.SubElement(
-        inertial, "inertia",
-        ixx=_num(inertia[0, 0]), ixy=_num(inertia[0, 1]), ixz=_num(inertia[0, 2]),
-        iyy=_num(inertia[1, 1]), iyz=_num(inertia[1, 2]), izz=_num(inertia[2, 2]),
+        inertial,
+        "inertia",
+        ixx=_num(inertia[0, 0]),
+        ixy=_num(inertia[0, 1]),
+        ixz=_num(inertia[0, 2]),
+        iyy=_num(inertia[1, 1]),
+        iyz=_num(inertia[1, 2]),
+        izz=_num(inertia[2, 2]),
     )
 
 
@@ -232,8 +250,14 @@ def _shapes(model: mujoco.MjModel, geom: int, shift: np.ndarray):
 
 
 def _add_shape(
-    link: ET.Element, tag: str, name: str, shape: str, attributes: dict[str, str],
-    pos: np.ndarray, rotation: np.ndarray, rgba: np.ndarray | None = None,
+    link: ET.Element,
+    tag: str,
+    name: str,
+    shape: str,
+    attributes: dict[str, str],
+    pos: np.ndarray,
+    rotation: np.ndarray,
+    rgba: np.ndarray | None = None,
 ) -> None:
     element = ET.SubElement(link, tag, **({"name": name} if name else {}))
     ET.SubElement(element, "origin", xyz=_vec(pos), rpy=_rpy(rotation))

@@ -22,7 +22,7 @@ import multiprocessing
 import os
 import time
 from collections import deque
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Generator, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Protocol, runtime_checkable
@@ -125,7 +125,7 @@ class LocalExecutor:
 
     def _run_pool(
         self, queue: deque[Job], trial_fn: TrialFn, workers: int
-    ) -> Iterator[tuple[Job, Result]]:
+    ) -> Generator[tuple[Job, Result], None, list[Job]]:
         """Run jobs from ``queue`` until it is empty or the pool breaks; return the suspects."""
         pool = self._pool(workers)
         in_flight: dict[Future[Result], Job] = {}
@@ -164,11 +164,14 @@ class LocalExecutor:
                             job = in_flight.pop(future)
                             del deadlines[future]
                             budget = float(job["wall_time_budget_s"])
-                            yield job, error_result(
+                            yield (
                                 job,
-                                f"no result {budget + self.watchdog_grace_s:g} s after the trial "
-                                f"started (wall budget {budget:g} s): the worker was stopped",
-                                reason="timeout",
+                                error_result(
+                                    job,
+                                    f"no result {budget + self.watchdog_grace_s:g} s after the trial "
+                                    f"started (wall budget {budget:g} s): the worker was stopped",
+                                    reason="timeout",
+                                ),
                             )
                     for future, job in list(in_flight.items()):  # run again in a new pool
                         if not future.done():
@@ -193,7 +196,9 @@ class LocalExecutor:
             pool.shutdown(wait=clean, cancel_futures=True)
 
     @staticmethod
-    def _drain_broken(in_flight: dict[Future[Result], Job]) -> Iterator[tuple[Job, Result]]:
+    def _drain_broken(
+        in_flight: dict[Future[Result], Job],
+    ) -> Generator[tuple[Job, Result], None, list[Job]]:
         """After the pool broke: yield what finished, return the rest (the suspects)."""
         wait(in_flight)  # a broken pool fails every pending future at once
         suspects = []
@@ -218,8 +223,13 @@ class LocalExecutor:
                 for future in done:
                     job = futures[future]
                     if _broke(future):
-                        yield job, error_result(
-                            job, "worker process died while running this trial", reason="worker_lost"
+                        yield (
+                            job,
+                            error_result(
+                                job,
+                                "worker process died while running this trial",
+                                reason="worker_lost",
+                            ),
                         )
                     else:
                         yield job, _result(future, job)
@@ -230,7 +240,7 @@ class LocalExecutor:
                 pool.shutdown(wait=not pending, cancel_futures=True)
 
 
-def _broke(future: Future[Result]) -> bool:
+def _broke(future: Future[Any]) -> bool:
     return isinstance(future.exception(), BrokenProcessPool)
 
 
@@ -253,5 +263,3 @@ def _kill_workers(pool: ProcessPoolExecutor) -> None:
             process.kill()
         except (OSError, AttributeError):
             pass
-
-

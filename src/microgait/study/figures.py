@@ -96,20 +96,22 @@ def write_heatmap(
     rows = list(dict.fromkeys(_row_label(c) for c in comparisons))
     if not rows:
         raise ValueError("no comparisons to draw")
-    index = {(label, m): None for label in rows for m in metrics}
+    index: dict[tuple[str, str], PairedComparison | None] = {
+        (label, m): None for label in rows for m in metrics
+    }
     for c in comparisons:
         if c.metric in metrics:
             index[(_row_label(c), c.metric)] = c
     pct = np.full((len(rows), len(metrics)), np.nan)
     significant = np.zeros_like(pct, dtype=bool)
     n_pairs = {label: 0 for label in rows}
-    for (label, metric), c in index.items():
-        if c is None:
+    for (label, metric), cell in index.items():
+        if cell is None:
             continue
         i, j = rows.index(label), list(metrics).index(metric)
-        pct[i, j] = c.pct_change
-        significant[i, j] = c.significant(alpha, correction) and math.isfinite(c.pct_change)
-        n_pairs[label] = max(n_pairs[label], c.n)
+        pct[i, j] = cell.pct_change
+        significant[i, j] = cell.significant(alpha, correction) and math.isfinite(cell.pct_change)
+        n_pairs[label] = max(n_pairs[label], cell.n)
 
     limit = clip_limit(pct, significant)
     cmap = colormaps[COLORMAP].with_extremes(bad=GREY)

@@ -230,9 +230,7 @@ class Ledger:
         try:
             return self._conn.execute(sql).fetchall()
         except sqlite3.DatabaseError as error:
-            raise LedgerError(
-                str(self.path), f"cannot read the trial ledger: {error}"
-            ) from None
+            raise LedgerError(str(self.path), f"cannot read the trial ledger: {error}") from None
 
     def _upgrade(self) -> None:
         """Create the table (a new file) or migrate an older one, in one transaction.

@@ -82,7 +82,8 @@ def read_manifest(folder: Path) -> dict[str, Any] | None:
         raise ConfigError(str(path), f"{where}: {first['msg']}") from None
     if manifest.trials is not None and manifest.n_trials not in (None, len(manifest.trials)):
         raise ConfigError(
-            str(path), f"n_trials is {manifest.n_trials} but {len(manifest.trials)} trials are listed"
+            str(path),
+            f"n_trials is {manifest.n_trials} but {len(manifest.trials)} trials are listed",
         )
     plain = manifest.model_dump(mode="json")
     return {key: value for key, value in plain.items() if value is not None}

@@ -26,6 +26,8 @@ from microgait.errors import ConfigError
 
 #: Longest label part of a file name [characters] (the name stays far below 255 bytes).
 MAX_LABEL_CHARS = 48
+
+
 def _file_mode() -> int:
     """The mode a plainly created file gets: 0666 less the process umask."""
     umask = os.umask(0o022)
@@ -109,4 +111,6 @@ def write_atomic(path: Path, write: Callable[[Path], object]) -> Path | None:
 
 def write_text_atomic(path: Path, text: str) -> Path:
     """:func:`write_atomic` of UTF-8 text."""
-    return write_atomic(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
+    written = write_atomic(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
+    assert written is not None  # the writer never declines
+    return written

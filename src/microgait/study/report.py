@@ -159,7 +159,7 @@ def _write_margins(
         cell = thresholds.setdefault((row["robot"], row["condition"]), [])
         if value is not None and math.isfinite(value) and value not in cell:
             cell.append(float(value))
-    for (robot, condition), cell in thresholds.items():
+    for (_robot, condition), cell in thresholds.items():
         fallback = (params.get(condition) or {}).get("wrench_residual_threshold_n")
         if not cell and isinstance(fallback, (int, float)):
             cell.append(float(fallback))
@@ -185,12 +185,14 @@ def _write_heatmaps(
         mine = [c for c in gait if c.robot == robot]
         if mine:
             title = f"{robot}: % change vs {BASELINE} (paired on courses where both succeeded)"
+
+            def draw(tmp: Path, mine: list[Any] = mine, title: str = title) -> object:
+                return write_heatmap(mine, tmp, title, correction=correction, n_tests=m)
+
             paths[robot] = _write(
                 out,
                 f"heatmap_{file_label(robot)}.png",  # a label from the ledger: untrusted
-                lambda tmp, mine=mine, title=title: write_heatmap(
-                    mine, tmp, title, correction=correction, n_tests=m
-                ),
+                draw,
             )
     if morphology:
         reference = morphology[0].reference
@@ -221,7 +223,7 @@ def _header(
     ]
 
 
-def _versions_markdown(versions: list[Mapping[str, str]]) -> list[str]:
+def _versions_markdown(versions: Sequence[Mapping[str, str]]) -> list[str]:
     lines = ["## Versions", "", "| package | version |", "|---|---|"]
     for v in versions:
         lines += [f"| {k} | {v[k]} |" for k in sorted(v)]

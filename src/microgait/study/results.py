@@ -14,8 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from microgait.outcome import FAILURE_REASONS as _FAILURE_REASONS
 from microgait.metrics.accumulators import METRIC_NAMES
+from microgait.outcome import FAILURE_REASONS as _FAILURE_REASONS
 
 #: Scalar fields of a result and their SQL column types.
 SCALAR_FIELDS: dict[str, str] = {
@@ -175,7 +175,7 @@ def derived_columns(result: Mapping[str, Any]) -> dict[str, Any]:
     for name in STABILITY_FIELDS:
         value = result.get(name)
         number = isinstance(value, (int, float)) and not isinstance(value, bool)
-        out[name] = float(value) if number and math.isfinite(value) else None
+        out[name] = float(value) if number and math.isfinite(value) else None  # type: ignore[arg-type]
     nominal = result.get("nominal_failure")
     out["nominal_failure"] = nominal if isinstance(nominal, str) else None
     return out

@@ -50,7 +50,7 @@ def success_counts(
     rows: Iterable[Row], robots: Sequence[str], conditions: Sequence[str]
 ) -> dict[tuple[str, str], dict[str, Any]]:
     """Per (robot, condition): trials, succeeded and a Counter of failure reasons."""
-    table = {
+    table: dict[tuple[str, str], dict[str, Any]] = {
         (r, c): {"trials": 0, "succeeded": 0, "reasons": Counter()}
         for r in robots
         for c in conditions
@@ -217,7 +217,9 @@ def write_trials_table(out: Path, rows: Sequence[Row]) -> list[Path]:
     except ImportError:
         return [f for f in files if f is not None]
     table = pa.Table.from_pylist([{k: row[k] for k in FLAT_COLUMNS} for row in rows])
-    files.append(write_atomic(output_path(out, "trials.parquet"), lambda p: pq.write_table(table, p)))
+    files.append(
+        write_atomic(output_path(out, "trials.parquet"), lambda p: pq.write_table(table, p))
+    )
     return [f for f in files if f is not None]
 
 

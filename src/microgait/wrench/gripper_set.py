@@ -96,7 +96,9 @@ class GripperWrenchSet(FeasibleWrenchSet):
         if cone is not None:
             total += cone.sum(axis=1)
         if self.patch_moment_nm:
-            total += self.patch_moment_nm * int(self.engaged.sum()) * np.linalg.norm(d[:, 3:], axis=1)
+            total += (
+                self.patch_moment_nm * int(self.engaged.sum()) * np.linalg.norm(d[:, 3:], axis=1)
+            )
         return total
 
     @cached_property
@@ -111,7 +113,9 @@ class GripperWrenchSet(FeasibleWrenchSet):
     @property
     def is_full_dimensional(self) -> bool:
         """Patch moments make one engaged gripper's set full-dimensional."""
-        return bool(self.patch_moment_nm > 0.0 and self.engaged.any()) or super().is_full_dimensional
+        return (
+            bool(self.patch_moment_nm > 0.0 and self.engaged.any()) or super().is_full_dimensional
+        )
 
     def margin(self, wrench: FloatArray) -> float:
         """Signed margin [N]: the support-table margin (:meth:`fast_margin`); the exact

@@ -220,7 +220,7 @@ def _torque_support_pairs(pool: FeasibleWrenchSet, u: FloatArray, contact: IntAr
 
 def _min_support(
     members: _Members,
-    custom: list[FloatArray],
+    custom: list[FloatArray | None],
     support_pairs: Callable[[FloatArray, IntArray], FloatArray],
     default_min: FloatArray,
 ) -> FloatArray:
@@ -235,12 +235,12 @@ def _min_support(
         support_pairs: (P, 3) directions and (P,) pool contacts -> (P,) support values.
         default_min: (S,) minima over the default set.
     """
-    lengths = np.array([directions.shape[0] for directions in custom])
+    lengths = np.array([0 if d is None else d.shape[0] for d in custom])
     result = default_min.copy()
     rows = np.flatnonzero(lengths)
     if rows.size == 0:
         return result
-    stacked = np.concatenate([custom[row] for row in rows])
+    stacked = np.concatenate([d for d in (custom[row] for row in rows) if d is not None])
     direction, contact, first = members.pairs(np.repeat(rows, lengths[rows]))
     totals = np.add.reduceat(support_pairs(stacked[direction], contact), first)
     starts = np.concatenate([[0], np.cumsum(lengths[rows])[:-1]])
@@ -285,8 +285,10 @@ def score_configurations(
     u_a = fibonacci_sphere(params.n_directions)
     u_a_force, u_a_torque = u_a, u_a
     if arbitrary is not None:
-        u_a_force = arbitrary.force if arbitrary.force.shape[0] else u_a
-        u_a_torque = arbitrary.torque if arbitrary.torque.shape[0] else u_a
+        if arbitrary.force is not None and arbitrary.force.shape[0]:
+            u_a_force = arbitrary.force
+        if arbitrary.torque is not None and arbitrary.torque.shape[0]:
+            u_a_torque = arbitrary.torque
     grasp = pool.model.grasp_force_n
     force_a = members.sums(shared_direction_support(u_a_force, pool.vertices, grasp))  # (S, k)
     torque_a = members.sums(

@@ -235,7 +235,9 @@ def analyse_stance(data: dict[str, Any]) -> dict[str, Any]:
         raise ConfigError("contacts", "is required")
     positions, normals = _contacts(data["contacts"])
     model = _model(data)
-    reference = _vector(data["reference"], "reference", 3) if "reference" in data else None
+    reference = (
+        np.array(_vector(data["reference"], "reference", 3)) if "reference" in data else None
+    )
     length = _number(data.get("length_scale", 1.0), "length_scale", positive=True)
     given = _vector_list(data["directions"], "directions") if "directions" in data else None
     params = _params(data)
