@@ -137,3 +137,34 @@ def test_home_posture_puts_the_knee_farthest_out() -> None:
     fitted, valid = ik._fit(branches, np.zeros(6))
     knees = [np.linalg.norm(ik.kin.frames(b).knee) for b in fitted[0][valid[0]]]
     assert knee == pytest.approx(max(knees), abs=1e-12)
+
+
+def _numpy_fit(branches, ref, lo, hi):
+    """The branch fitting as numpy array code (the compiled kernel's reference)."""
+    ref = ref[:, None, :]
+    base = ref + ((branches - ref + np.pi) % (2.0 * np.pi) - np.pi)
+    minus, plus = base - 2.0 * np.pi, base + 2.0 * np.pi
+    in_base = (base >= lo) & (base <= hi)
+    in_minus = (minus >= lo) & (minus <= hi)
+    in_plus = (plus >= lo) & (plus <= hi)
+    take_minus = in_minus & ~(in_plus & (np.abs(plus - ref) < np.abs(minus - ref)))
+    fitted = np.where(in_base, base, np.where(take_minus, minus, plus))
+    valid = np.all(in_base | in_minus | in_plus, axis=-1)
+    cost = np.where(valid, np.sum((fitted - ref) ** 2, axis=-1), np.inf)
+    return fitted, cost
+
+
+@pytest.mark.parametrize("name", BUILTIN_ROBOTS)
+def test_compiled_branch_fitting_equals_the_array_code_bitwise(name: str) -> None:
+    rng = np.random.default_rng(5)
+    ik = LimbIK(load_robot(name).limbs[2])
+    kin = ik.kin
+    q = rng.uniform(kin.lower - 1.0, kin.upper + 1.0, size=(300, 6))
+    P, R = zip(*(kin.forward(x) for x in q))
+    branches, _ = ik._branches(np.array(P), np.array(R))
+    ref = rng.uniform(-4.0, 4.0, size=(300, 6))
+    fitted, cost = ik._fit_cost(branches, ref)
+    expected_fitted, expected_cost = _numpy_fit(branches, ref, ik._lo, ik._hi)
+    assert np.array_equal(fitted, expected_fitted, equal_nan=True)
+    assert np.array_equal(cost, expected_cost)
+    assert np.isinf(cost).any() and np.isfinite(cost).any()  # both cases occur

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from functools import cached_property
 from typing import Any
 
+import numba
 import numpy as np
 
 from microgait.constants import DEFAULT_SINGULARITY_THRESHOLD
@@ -56,10 +57,6 @@ class IKResult:
 _TWO_PI = 2.0 * math.pi
 
 
-def _wrap(angle: np.ndarray | float) -> np.ndarray:
-    return (np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi
-
-
 class LimbIK:
     """Closed-form IK of one limb, in the base frame.
 
@@ -74,6 +71,8 @@ class LimbIK:
     ):
         self.kin = LimbKinematics(limb)
         self.threshold = singularity_threshold
+        self._lo = self.kin.lower - 1e-9  # the limits with the fitting tolerance
+        self._hi = self.kin.upper + 1e-9
         axes = [j.axis for j in limb.joints]
         self._a1 = self.kin.axes_local[0]
         self._a2 = self.kin.axes_local[1]
@@ -347,37 +346,30 @@ class LimbIK:
         return q, ok, self._conditioning(q, ok) if with_conditioning else None
 
     def _fit(self, branches: np.ndarray, q_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Every branch 2-pi unwrapped per joint into the limits, nearest to ``q_ref``.
-
-        Per joint the unwrapped angle nearest the reference that is inside the limits:
-        ``base`` (within pi of the reference, so the nearest), else ``base - 2 pi`` or
-        ``base + 2 pi``, whichever is inside and nearer.
+        """Every branch 2-pi unwrapped per joint into the limits, nearest to ``q_ref``
+        (:func:`_fit_branches`).
 
         Returns:
             fitted (n, 8, 6) [rad] and valid (n, 8): every joint fits.
         """
+        fitted, cost = self._fit_cost(branches, q_ref)
+        return fitted, np.isfinite(cost)
+
+    def _fit_cost(self, branches: np.ndarray, q_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         n = len(branches)
-        ref = np.broadcast_to(np.asarray(q_ref, dtype=float), (n, 6))[:, None, :]
-        base = ref + _wrap(branches - ref)
-        lo, hi = self.kin.lower - 1e-9, self.kin.upper + 1e-9
-        minus, plus = base - 2.0 * np.pi, base + 2.0 * np.pi
-        in_base = (base >= lo) & (base <= hi)
-        in_minus = (minus >= lo) & (minus <= hi)
-        in_plus = (plus >= lo) & (plus <= hi)
-        take_minus = in_minus & ~(in_plus & (np.abs(plus - ref) < np.abs(minus - ref)))
-        fitted = np.where(in_base, base, np.where(take_minus, minus, plus))
-        valid = np.all(in_base | in_minus | in_plus, axis=-1)
-        return fitted, valid
+        ref = np.ascontiguousarray(np.broadcast_to(np.asarray(q_ref, dtype=float), (n, 6)))
+        out: tuple[np.ndarray, np.ndarray] = _fit_branches(
+            np.ascontiguousarray(branches, dtype=float), ref, self._lo, self._hi
+        )
+        return out
 
     def _select(
         self, branches: np.ndarray, reachable: np.ndarray, q_ref: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
         """The fitted branch nearest ``q_ref`` (:meth:`_fit`): q (n, 6) (NaN where none),
-        ok (n,)."""
+        ok (n,). Ties go to the first branch."""
         n = len(branches)
-        ref = np.broadcast_to(np.asarray(q_ref, dtype=float), (n, 6))[:, None, :]
-        fitted, valid = self._fit(branches, q_ref)
-        cost = np.where(valid, np.sum((fitted - ref) ** 2, axis=-1), np.inf)
+        fitted, cost = self._fit_cost(branches, q_ref)
         best = np.argmin(cost, axis=1)
         rows = np.arange(n)
         q = fitted[rows, best]
@@ -390,3 +382,53 @@ class LimbIK:
         if ok.any():
             cond[ok] = conditionings(self.kin, q[ok])
         return cond
+
+
+_TWO_PI_F = 2.0 * np.pi
+
+
+@numba.njit(cache=True, nogil=True)
+def _fit_branches(
+    branches: np.ndarray, ref: np.ndarray, lo: np.ndarray, hi: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Every branch fitted into the joint limits nearest to its row's reference.
+
+    Per joint: the angle unwrapped to within pi of the reference (``base``) if it is
+    inside the limits (it is then the nearest), else ``base - 2 pi`` or ``base + 2 pi``,
+    whichever is inside and nearer (``base - 2 pi`` on a tie). The cost of a branch is its
+    squared distance to the reference, inf when some joint fits nowhere.
+
+    Args:
+        branches: (n, b, j) angles [rad]; ref: (n, j) references [rad]; lo, hi: (j,)
+            limits with their tolerance [rad].
+
+    Returns:
+        fitted (n, b, j) [rad] and cost (n, b) [rad^2].
+    """
+    n, nb, nj = branches.shape
+    fitted = np.empty((n, nb, nj))
+    cost = np.empty((n, nb))
+    for r in range(n):
+        for b in range(nb):
+            total = 0.0
+            valid = True
+            for j in range(nj):
+                q0 = ref[r, j]
+                base = q0 + ((branches[r, b, j] - q0 + np.pi) % _TWO_PI_F - np.pi)
+                minus = base - _TWO_PI_F
+                plus = base + _TWO_PI_F
+                in_base = base >= lo[j] and base <= hi[j]
+                in_minus = minus >= lo[j] and minus <= hi[j]
+                in_plus = plus >= lo[j] and plus <= hi[j]
+                if in_base:
+                    angle = base
+                elif in_minus and not (in_plus and abs(plus - q0) < abs(minus - q0)):
+                    angle = minus
+                else:
+                    angle = plus
+                    valid = valid and in_plus
+                fitted[r, b, j] = angle
+                d = angle - q0
+                total += d * d
+            cost[r, b] = total if valid else np.inf
+    return fitted, cost

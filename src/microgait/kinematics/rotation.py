@@ -39,9 +39,9 @@ def axis_rotation(axis: np.ndarray, angle: float) -> np.ndarray:
 
 def axis_rotations(axis: np.ndarray, angles: np.ndarray) -> np.ndarray:
     """(..., 3, 3) rotations by ``angles`` (...) [rad] about one unit ``axis``."""
-    return rotations_from(
-        np.cos(angles), np.sin(angles), skew(np.asarray(axis, dtype=float)), np.outer(axis, axis)
-    )
+    x, y, z = (float(v) for v in axis)
+    K = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])  # skew(axis), built directly
+    return rotations_from(np.cos(angles), np.sin(angles), K, np.outer(axis, axis))
 
 
 def rotations_from(c: np.ndarray, s: np.ndarray, K: np.ndarray, kk: np.ndarray) -> np.ndarray:
@@ -62,3 +62,13 @@ def axis_rotation_lists(axis: list[float], angle: float) -> list[list[float]]:
         [t * x * y + s * z, c + t * y * y, t * y * z - s * x],
         [t * x * z - s * y, t * y * z + s * x, c + t * z * z],
     ]
+
+
+def rotvec_exp(rotvec: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """(n, 3, 3) ``exp(u_i [v]x)``: the rotations by ``u_i |v|`` about ``v / |v|`` (the
+    path of a slerp from the identity to ``exp([v]x)``; identity where ``v = 0``)."""
+    u = np.asarray(u, dtype=float)
+    angle = float(np.linalg.norm(rotvec))
+    if angle == 0.0:
+        return np.broadcast_to(np.eye(3), (*u.shape, 3, 3)).copy()
+    return axis_rotations(np.asarray(rotvec, dtype=float) / angle, u * angle)

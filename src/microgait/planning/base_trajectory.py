@@ -37,9 +37,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.spatial.transform import Rotation, Slerp
+from scipy.spatial.transform import Rotation
 
 from microgait.errors import ConfigError
+from microgait.kinematics.rotation import rotvec_exp
 from microgait.planning._validation import as_position, as_rotation, as_times
 
 FloatArray = NDArray[np.float64]
@@ -210,7 +211,7 @@ class BaseTrajectory:
     duration_s: float
     blend_fraction: float
     profile: TrapezoidProfile = field(init=False, repr=False)
-    _slerp: Slerp = field(init=False, repr=False)
+    _rotvec_body: FloatArray = field(init=False, repr=False)
     _rotvec_world: FloatArray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -230,7 +231,7 @@ class BaseTrajectory:
         object.__setattr__(self, "duration_s", profile.duration_s)
         object.__setattr__(self, "blend_fraction", profile.blend_fraction)
         object.__setattr__(self, "profile", profile)
-        object.__setattr__(self, "_slerp", Slerp([0.0, 1.0], rotations))
+        object.__setattr__(self, "_rotvec_body", rotvec_body)
         object.__setattr__(self, "_rotvec_world", rotvec_world)
 
     @property
@@ -272,7 +273,7 @@ class BaseTrajectory:
         s, sdot, sddot = self.profile.evaluate(t)
         delta = self.p1 - self.p0
         positions = (1.0 - s)[:, None] * self.p0 + s[:, None] * self.p1
-        rotations = self._slerp(s).as_matrix()
+        rotations = self.R0 @ rotvec_exp(self._rotvec_body, s)  # the slerp, by Rodrigues
         rotations[s <= 0.0] = self.R0
         rotations[s >= 1.0] = self.R1
         return BaseSamples(

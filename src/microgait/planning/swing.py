@@ -44,9 +44,10 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import minimize_scalar
-from scipy.spatial.transform import Rotation, Slerp
+from scipy.spatial.transform import Rotation
 
 from microgait.errors import ConfigError
+from microgait.kinematics.rotation import rotvec_exp
 from microgait.planning._validation import as_position, as_rotation, as_times
 
 FloatArray = NDArray[np.float64]
@@ -120,8 +121,7 @@ class _TransitCurve:
         self.delta = p_target - p_start
         self.clearance_m = clearance_m
         self.lift_m = lift_m
-        self.slerp = Slerp([0.0, 1.0], rotations)
-        # Same rotation vector as Slerp uses internally: R(u) = R_s exp(u [v]x).
+        # the slerp R(u) = R_s exp(u [v]x), evaluated by Rodrigues' formula
         self.rotvec_body = (rotations[0].inv() * rotations[1]).as_rotvec()
         self.rotvec_world = R_start @ self.rotvec_body
 
@@ -138,7 +138,7 @@ class _TransitCurve:
             d²p/du² (n, 3) [m].
         """
         n = u.shape[0]
-        rotations = self.slerp(u).as_matrix()
+        rotations = self.R_start @ rotvec_exp(self.rotvec_body, u)
         offset = np.zeros((n, 3))
         offset[:, 2] = self.clearance_m + LIFT_PROFILE_PEAK * self.lift_m * u * (1.0 - u)
         offset_du = np.zeros((n, 3))

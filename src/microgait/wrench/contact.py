@@ -30,6 +30,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -237,6 +238,7 @@ def shared_direction_support(
         (k, n) support values [N x |u|, or N m x |u| with offsets].
     """
     n, m = vertices.shape[:2]
+    directions = np.ascontiguousarray(directions, dtype=float)
     if offsets is None:
         ball = np.repeat(grasp_force_n * np.linalg.norm(directions, axis=1)[:, None], n, axis=1)
         edges = vertices
@@ -249,10 +251,27 @@ def shared_direction_support(
         edges = np.cross(offsets[:, None, :], vertices)
     if m == 0 or not np.any(vertices):
         return ball
-    # rows (k, m, n): the maximum over the polygon runs over contiguous rows of n values
-    values = directions @ edges.transpose(1, 0, 2).reshape(m * n, 3).T
-    cone = values.reshape(-1, m, n).max(axis=1)
-    return np.maximum(cone, 0.0) + ball
+    out: FloatArray = _cone_support(directions, np.ascontiguousarray(edges, dtype=float), ball)
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _cone_support(directions: FloatArray, edges: FloatArray, ball: FloatArray) -> FloatArray:
+    """``max(0, max_j u_k . e_ij) + ball_ki`` for every direction k and contact i, without
+    the (k, m n) product matrix: the polygon's maximum is taken as the dot products are
+    formed (compiled; a dot product is three multiply-adds in a fixed order)."""
+    k, n, m = directions.shape[0], edges.shape[0], edges.shape[1]
+    out = np.empty((k, n))
+    for a in range(k):
+        d0, d1, d2 = directions[a, 0], directions[a, 1], directions[a, 2]
+        for i in range(n):
+            best = 0.0
+            for j in range(m):
+                v = d0 * edges[i, j, 0] + d1 * edges[i, j, 1] + d2 * edges[i, j, 2]
+                if v > best:
+                    best = v
+            out[a, i] = best + ball[a, i]
+    return out
 
 
 def contact_support_points(
