@@ -23,7 +23,10 @@ def stances(robot: str, courses: list[int], condition: str = "baseline") -> list
     out: list[tuple] = []
     for seed in courses:
         runner = TrialRunner(
-            load_robot(robot), seed, condition_params(condition), condition,
+            load_robot(robot),
+            seed,
+            condition_params(condition),
+            condition,
             TrialOptions(traversal_m=1.5),
         )
         planner = runner.planner
@@ -57,5 +60,7 @@ if __name__ == "__main__":
     cases = stances(args.robot, args.courses)
     for r in range(args.repeats):
         cpu_ms, wall_ms = time_plans(cases)
-        print(f"repeat {r + 1}: {cpu_ms:.1f} ms CPU, {wall_ms:.1f} ms wall per stride "
-              f"({len(cases)} strides)")
+        print(
+            f"repeat {r + 1}: {cpu_ms:.1f} ms CPU, {wall_ms:.1f} ms wall per stride "
+            f"({len(cases)} strides)"
+        )
