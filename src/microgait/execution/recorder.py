@@ -76,9 +76,6 @@ class StrideRecorder:
     def touch(self, lo: int, hi: int) -> np.ndarray:
         return self.sens[lo:hi, self.index.touch_adr]
 
-    def proximity(self, lo: int, hi: int) -> np.ndarray:
-        return self.sens[lo:hi, self.index.range_adr]
-
     def momenta(self, lo: int, hi: int) -> np.ndarray:
         """(n, 6) linear momentum [kg m/s] and angular momentum about the COM."""
         i, j = self.index.com_vel_adr, self.index.angmom_adr

@@ -36,6 +36,7 @@ from microgait.execution.feedback import SwingFeedback, rebase
 from microgait.execution.grippers import Event, GripperCycle, GripperEvent, stride_events
 from microgait.execution.kernel import StepLoop
 from microgait.execution.monitor import GraspMonitor, MonitorSettings, WrenchMonitor
+from microgait.execution.proximity import GripperRanges
 from microgait.execution.recorder import StrideRecorder
 from microgait.execution.result import Outcome, TrialResult, versions
 from microgait.execution.scene import Scene, build_scene
@@ -189,6 +190,7 @@ class TrialRunner:
         self._stride_anchors: list[tuple[Any, Any]] = []
         self.recorder = StrideRecorder(self.model, self.index, robot, gait.monitor_window_s)
         self.collisions = CollisionWatch(self.model, robot, self.course)
+        self.ranges = GripperRanges(self.model, self.index, self.limb_names)
         self.grippers = GripperCycle(len(robot.limbs))
         self.steps = 0
         self.strides = 0
@@ -505,9 +507,8 @@ class TrialRunner:
             )
         if opts.record_every and self.steps % opts.record_every < CHUNK_STEPS:
             self._sample(n_done)
-        lost = self.grasp_monitor.update_block(
-            rec.touch(lo, n_done), rec.proximity(lo, n_done), self.grippers.stance
-        )
+        touch = rec.touch(lo, n_done)
+        lost = self.grasp_monitor.update_block(touch, self._proximity(touch), self.grippers.stance)
         if lost is not None:
             name = self.limb_names[lost]
             raise _TrialEnd(
@@ -535,6 +536,16 @@ class TrialRunner:
                 )
         if self._distance() >= self.options.traversal_m:
             raise _Traversed
+
+    def _proximity(self, touch: np.ndarray) -> np.ndarray:
+        """The grippers' ranges for the grasp monitor's block (rows: the block's steps):
+        cast at the block's end for the stance grippers that lost touch in it, the only
+        ones whose range decides anything (execution/proximity.py); zero elsewhere."""
+        proximity = np.zeros_like(touch)
+        lost_touch = self.grippers.stance & (touch <= 0.0).any(axis=0)
+        for k in np.flatnonzero(lost_touch):
+            proximity[:, k] = self.ranges.cast(self.data, int(k))
+        return proximity
 
     def _sample(self, n_done: int) -> None:
         """One sample of the time series (see :data:`microgait.execution.series.SIGNALS`)."""
