@@ -1,16 +1,14 @@
 """Plan the first stride of a trial and draw it (docs/img/stride.png).
 
-    python examples/plot_stride.py --robot ypp --course-seed 0 --out docs/img/stride.png
+python examples/plot_stride.py --robot ypp --course-seed 0 --out docs/img/stride.png
 """
 
 from __future__ import annotations
 
 import argparse
 
-from microgait.execution.trial import TrialRunner
+import microgait
 from microgait.planning.figures import plot_stride
-from microgait.planning.gait import condition_params
-from microgait.robots import load_robot
 
 
 def main() -> None:
@@ -20,10 +18,11 @@ def main() -> None:
     parser.add_argument("--condition", default="baseline")
     parser.add_argument("--out", default="stride.png")
     args = parser.parse_args()
-    runner = TrialRunner(load_robot(args.robot), args.course_seed, condition_params(args.condition), args.condition)
-    plan = runner.planner.plan(runner._initial_stance())
-    path = plot_stride(plan, runner.course, args.out,
-                       f"{args.robot}, course {args.course_seed}, {args.condition}: first stride")
+    # the stride from the trial's start stance (a later one: runner.stance of a trial_runner)
+    plan = microgait.plan_stride(args.robot, args.course_seed, condition=args.condition)
+    course = microgait.generate_course(args.course_seed)
+    title = f"{args.robot}, course {args.course_seed}, {args.condition}: first stride"
+    path = plot_stride(plan, course, args.out, title)
     print(f"wrote {path}")
 
 

@@ -120,6 +120,7 @@ def test_bench_reports_every_figure() -> None:
     figures = json.loads(result.stdout)
     for key in (
         "bare_step_us",
+        "physics_step_us",
         "contact_free_step_us",
         "trial_step_us",
         "plan_stride_ms",
@@ -131,8 +132,17 @@ def test_bench_reports_every_figure() -> None:
     # one repeat: each ratio is the quotient of the figures measured (no timing is asserted)
     med = {
         key: figures[key]["median"]
-        for key in ("bare_step_us", "contact_free_step_us", "trial_step_us")
+        for key in ("bare_step_us", "physics_step_us", "contact_free_step_us", "trial_step_us")
     }
+    assert figures["floor_ratio"]["median"] == pytest.approx(
+        med["trial_step_us"] / med["physics_step_us"], rel=1e-12
+    )
+    assert figures["sensor_overhead_ratio"]["median"] == pytest.approx(
+        med["bare_step_us"] / med["physics_step_us"], rel=1e-12
+    )
+    assert 0.0 < figures["planning_share"]["median"] < 1.0
+    # progress on stderr, one line per stage (logs are not silent for minutes)
+    assert "bench: repeat 1/1" in result.stderr and "memory growth" in result.stderr
     assert figures["overhead_ratio"]["median"] == pytest.approx(
         med["trial_step_us"] / med["bare_step_us"], rel=1e-12
     )

@@ -1,17 +1,27 @@
 """``microgait bench``: where a trial's time goes, measured side by side in one run.
 
-Figures (medians over repeats, with min/max):
+Figures (medians over repeats, with min/max); every ratio is taken within one repeat, from
+figures measured interleaved, so the machine's drifting speed cancels:
 
 * ``bare_step_us`` — ``mj_step`` of the walking scene replaying a recorded trial's controls
-  (grippers attached, contacts as in the trial);
-* ``contact_free_step_us`` — the same replay with contacts disabled (the floor);
+  (grippers attached, contacts and sensors as in the trial);
+* ``physics_step_us`` — the same replay with MuJoCo's sensors disabled (``mjDSBL_SENSOR``):
+  the physics floor; ``sensor_overhead_ratio`` = bare / physics;
+* ``contact_free_step_us`` — the replay with contacts disabled; ``contact_ratio`` = bare /
+  contact-free (the five-point grippers' contacts are part of the simulated physics);
 * ``trial_step_us`` — a trial's wall time per simulated step (planning, IK, control,
-  monitor, metrics included); ``overhead_ratio`` = trial / bare, ``contact_ratio`` = bare /
-  contact-free;
-* ``plan_stride_ms`` — planning one stride (all layers, 24 opt orders scored);
-  ``score_orders_ms`` — the scoring of the 24 orders alone;
+  monitors, metrics included); ``overhead_ratio`` = trial / bare, ``floor_ratio`` = trial /
+  physics;
+* ``plan_stride_ms`` — planning one stride (all layers, the 24 opt orders scored);
+  ``score_orders_ms`` — the scoring of the 24 orders alone; ``planning_share`` — planning's
+  share of the trial's wall time;
 * ``trials_per_core_hour`` — 10 m trials per core-hour at the measured trial speed;
-* ``parallel_efficiency`` — throughput of 2 worker processes over twice that of 1;
+* ``parallel_efficiency`` — throughput of 2 worker processes over twice that of 1 (warm
+  pools, equal jobs, the 1- and 2-worker runs interleaved);
+* ``study_floor_ratio`` (``--study``) — the wall time of a 2-worker study of 20 10 m trials
+  over (its simulated steps × ``physics_step_us`` / 2);
+* ``env_steps_per_s`` — steps per second of the Gymnasium environments (when gymnasium is
+  installed), and the joint-level one's overhead over the MuJoCo steps it runs;
 * ``peak_rss_mb`` — peak resident memory of this process;
 * ``rss_growth_mb_per_100_trials`` — growth of one worker's resident memory over a series
   of trials (a least-squares slope over trials 3..n, scaled to 100 trials; flat is ~0).
@@ -23,12 +33,14 @@ import os
 import resource
 import statistics
 import time
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
 import mujoco
 import numpy as np
 
+from microgait.constants import TRAVERSAL_M
 from microgait.execution import kernel
 from microgait.execution.trial import TrialOptions, TrialRunner, run_trial_job
 from microgait.planning.gait import condition_params
@@ -44,12 +56,11 @@ def _stats(values: list[float]) -> dict[str, float]:
     return {"median": statistics.median(values), "min": min(values), "max": max(values)}
 
 
-def _replay(model: mujoco.MjModel, home: np.ndarray, ctrl: np.ndarray, contacts: bool) -> float:
-    """Seconds per step of plain mj_step replaying ``ctrl`` (n, nu)."""
-    model = mujoco.MjModel.from_xml_string("<mujoco/>") if model is None else model
+def _replay(model: mujoco.MjModel, home: np.ndarray, ctrl: np.ndarray, disable: int = 0) -> float:
+    """Seconds per step of plain mj_step replaying ``ctrl`` (n, nu), with the MuJoCo
+    features in ``disable`` (``mjtDisableBit`` flags) switched off."""
     saved = int(model.opt.disableflags)
-    if not contacts:
-        model.opt.disableflags = saved | int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+    model.opt.disableflags = saved | disable
     try:
         data = mujoco.MjData(model)
         data.qpos[:] = home
@@ -61,6 +72,10 @@ def _replay(model: mujoco.MjModel, home: np.ndarray, ctrl: np.ndarray, contacts:
         return (time.perf_counter() - start) / len(ctrl)
     finally:
         model.opt.disableflags = saved
+
+
+_SENSORS_OFF = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+_CONTACTS_OFF = int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
 
 
 def _job(robot: str, seed: int) -> dict[str, Any]:
@@ -131,31 +146,81 @@ def _warm_job(_: int) -> None:
     time.sleep(0.2)
 
 
-def _parallel_efficiency(robot: str, n_trials: int = 8) -> float:
+def _parallel_efficiency(robot: str, n_trials: int = 8, rounds: int = 2) -> list[float]:
     """Throughput of 2 workers over twice that of 1, on ``n_trials`` copies of one trial
-    (equal jobs: the figure measures contention, not how unequal trials pack)."""
+    (equal jobs: the figure measures contention, not how unequal trials pack); the 1- and
+    2-worker runs alternate ``rounds`` times, and each round gives one ratio."""
     jobs = [_job(robot, 0)] * n_trials
-    return _throughput(jobs, 2) / (2.0 * _throughput(jobs, 1))
+    out = []
+    for _ in range(rounds):
+        one = _throughput(jobs, 1)
+        two = _throughput(jobs, 2)
+        out.append(two / (2.0 * one))
+    return out
+
+
+def _study_floor(robot: str, physics_us: float, log: Callable[[str], None]) -> dict[str, float]:
+    """A 2-worker study of 20 10 m baseline trials (courses 0-9 of ``robot`` and of the
+    other built-in quadruped): its wall time against its physics floor."""
+    import tempfile
+
+    from microgait.study.config import study_from_dict
+    from microgait.study.ledger import Ledger, ledger_path
+    from microgait.study.runner import run_study
+
+    robots = [robot, "rpp" if robot != "rpp" else "ypp"]
+    study = study_from_dict(
+        {
+            "study": {"name": "bench", "courses": list(range(10)), "robots": robots},
+            "conditions": {"baseline": {}},
+        }
+    )
+    with tempfile.TemporaryDirectory(prefix="microgait-bench-") as out:
+        log("bench: study of 20 trials (10 m, 2 workers) ...")
+        start = time.perf_counter()
+        run_study(study, out, workers=2, progress=False, report=False)
+        wall = time.perf_counter() - start
+        with Ledger(ledger_path(out)) as ledger:
+            rows = ledger.rows()
+    steps = sum(int(r.get("sim_steps") or 0) for r in rows)
+    floor = steps * physics_us * 1e-6 / 2.0
+    return {
+        "study_wall_s": wall,
+        "study_sim_steps": float(steps),
+        "study_floor_ratio": wall / floor if floor > 0 else float("nan"),
+    }
 
 
 def run_bench(
-    robot: str = "ypp", repeats: int = 3, parallel: bool = True, memory_trials: int = 12
+    robot: str = "ypp",
+    repeats: int = 3,
+    parallel: bool = True,
+    memory_trials: int = 12,
+    study: bool = False,
+    log: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
-    """Measure every figure (see the module docstring)."""
+    """Measure every figure (see the module docstring); ``log`` receives a progress line
+    per stage (the CLI prints them on stderr)."""
+    say = log or (lambda _line: None)
     gait = condition_params("baseline")
-    trial_us, bare_us, free_us, plan_ms, score_ms, steps_per_m = [], [], [], [], [], []
+    keys = ("trial", "bare", "physics", "free", "steps_per_m", "planning_s", "wall_s")
+    m: dict[str, list[float]] = {k: [] for k in keys}
+    plan_ms: list[float] = []
+    score_ms: list[float] = []
     for r in range(repeats):
-        log: list[np.ndarray] = []
+        say(f"bench: repeat {r + 1}/{repeats}: a {BENCH_TRAVERSAL_M} m trial, then its replays")
+        log_ctrl: list[np.ndarray] = []
         runner = TrialRunner(
             load_robot(robot),
             r,
             gait,
             "baseline",
-            TrialOptions(traversal_m=BENCH_TRAVERSAL_M, ctrl_log=log),
+            TrialOptions(traversal_m=BENCH_TRAVERSAL_M, ctrl_log=log_ctrl),
         )
         home = runner.data.qpos.copy()
         planner = runner.planner
         scores_fn = planner.scorer.scores
+        plans_before = len(plan_ms)
 
         def timed_scores(*args: Any, _fn: Any = scores_fn) -> Any:
             t = time.perf_counter()
@@ -174,58 +239,82 @@ def run_bench(
 
         setattr(planner, "plan", timed_plan)
         result = runner.run()
-        trial_us.append(result.wall_time_s / max(result.sim_steps, 1) * 1e6)
-        steps_per_m.append(result.sim_steps / max(result.distance_m, 1e-9))
-        ctrl = np.array(log)
-        bare_us.append(_replay(runner.model, home, ctrl, contacts=True) * 1e6)
-        free_us.append(_replay(runner.model, home, ctrl, contacts=False) * 1e6)
+        steps = max(result.sim_steps, 1)
+        m["trial"].append(result.wall_time_s / steps * 1e6)
+        m["steps_per_m"].append(result.sim_steps / max(result.distance_m, 1e-9))
+        m["planning_s"].append(sum(plan_ms[plans_before:]) / 1e3)
+        m["wall_s"].append(result.wall_time_s)
+        ctrl = np.array(log_ctrl)
+        # interleaved: bare, physics, contact-free, then again; each figure the better of two
+        pairs: dict[str, list[float]] = {"bare": [], "physics": [], "free": []}
+        for _ in range(2):
+            pairs["bare"].append(_replay(runner.model, home, ctrl) * 1e6)
+            pairs["physics"].append(_replay(runner.model, home, ctrl, _SENSORS_OFF) * 1e6)
+            pairs["free"].append(_replay(runner.model, home, ctrl, _CONTACTS_OFF) * 1e6)
+        for key, values in pairs.items():
+            m[key].append(min(values))
+    ratio = {
+        "overhead_ratio": [t / b for t, b in zip(m["trial"], m["bare"])],
+        "floor_ratio": [t / p for t, p in zip(m["trial"], m["physics"])],
+        "sensor_overhead_ratio": [b / p for b, p in zip(m["bare"], m["physics"])],
+        "contact_ratio": [b / f for b, f in zip(m["bare"], m["free"])],
+        "planning_share": [p / w for p, w in zip(m["planning_s"], m["wall_s"])],
+    }
     out: dict[str, Any] = {
         "robot": robot,
         "step_loop": "compiled"
         if kernel.available()
         else f"python ({kernel.unavailable_reason()})",
-        "bare_step_us": _stats(bare_us),
-        "contact_free_step_us": _stats(free_us),
-        "trial_step_us": _stats(trial_us),
-        "overhead_ratio": _stats([t / b for t, b in zip(trial_us, bare_us)]),
-        "contact_ratio": _stats([b / f for b, f in zip(bare_us, free_us)]),
+        "bare_step_us": _stats(m["bare"]),
+        "physics_step_us": _stats(m["physics"]),
+        "contact_free_step_us": _stats(m["free"]),
+        "trial_step_us": _stats(m["trial"]),
+        **{key: _stats(values) for key, values in ratio.items()},
         "plan_stride_ms": _stats(plan_ms),
         "score_orders_ms": _stats(score_ms),
         "trials_per_core_hour": _stats(
-            [3600.0 / (t * 1e-6 * s * 10.0) for t, s in zip(trial_us, steps_per_m)]
-        ),
-        "planning_share": _stats(
-            [
-                sum(plan_ms)
-                / 1e3
-                / (
-                    statistics.mean(trial_us)
-                    * 1e-6
-                    * sum(steps_per_m)
-                    / len(steps_per_m)
-                    * BENCH_TRAVERSAL_M
-                    * repeats
-                )
-            ]
+            [3600.0 / (t * 1e-6 * s * TRAVERSAL_M) for t, s in zip(m["trial"], m["steps_per_m"])]
         ),
     }
     if parallel and (os.cpu_count() or 1) >= 2:
-        out["parallel_efficiency"] = _stats([_parallel_efficiency(robot)])
+        say("bench: 2-worker efficiency (8 equal trials, 1 and 2 workers interleaved) ...")
+        out["parallel_efficiency"] = _stats(_parallel_efficiency(robot))
+    if study:
+        out.update(_study_floor(robot, statistics.median(m["physics"]), say))
+    env = _env_figures(say)
+    if env:
+        out["env_steps_per_s"] = env
     out["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     if memory_trials >= 4:
+        say(f"bench: memory growth over {memory_trials} trials ...")
         out["rss_growth_mb_per_100_trials"] = memory_growth(robot, memory_trials)[
             "growth_mb_per_100_trials"
         ]
     return out
 
 
+def _env_figures(say: Callable[[str], None]) -> dict[str, Any] | None:
+    """The Gymnasium environments' speed (None where gymnasium or the envs are missing)."""
+    try:
+        from microgait.envs.bench import env_steps_per_s
+    except ImportError:
+        return None
+    say("bench: environment steps per second ...")
+    figures: dict[str, Any] = env_steps_per_s()
+    return figures
+
+
 def format_bench(result: dict[str, Any]) -> str:
     lines = [f"microgait bench ({result['robot']}, medians [min, max])"]
     for key, value in result.items():
-        if isinstance(value, dict):
+        if isinstance(value, dict) and "median" in value:
             lines.append(
                 f"  {key:<22} {value['median']:10.3f}   [{value['min']:.3f}, {value['max']:.3f}]"
             )
+        elif isinstance(value, dict):
+            for sub, figure in value.items():
+                if isinstance(figure, (int, float)):
+                    lines.append(f"  {sub:<22} {figure:10.3f}")
         elif isinstance(value, float):
             lines.append(f"  {key:<22} {value:10.3f}")
         elif key == "step_loop":

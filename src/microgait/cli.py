@@ -12,7 +12,10 @@ import os
 import re
 import sys
 import tempfile
+import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import click
 
@@ -24,6 +27,8 @@ from microgait.study.corrections import CORRECTION_CHOICES
 EXIT_USAGE = 2
 #: Longest error line printed [characters] (a field or value can quote a whole file).
 MAX_ERROR_CHARS = 1000
+#: Suffixes of ``trial --series FILE``, the format each names (TrialSeries.save).
+SERIES_SUFFIXES = (".parquet", ".csv", ".npz")
 #: A seed on the command line: ASCII digits only (no sign, underscore or other scripts).
 _SEED_TEXT = re.compile(r"[0-9]+")
 
@@ -134,7 +139,55 @@ def _check_output_file(flag: str, path: Path) -> None:
         with tempfile.NamedTemporaryFile(dir=folder, prefix=".microgait-check-"):
             pass
     except OSError as error:
-        raise ConfigError(flag, f"cannot write in {str(folder)!r}: {error.strerror or error}") from None
+        raise ConfigError(
+            flag, f"cannot write in {str(folder)!r}: {error.strerror or error}"
+        ) from None
+
+
+def _check_series_file(path: Path) -> None:
+    """``--series``: a known suffix, pyarrow for Parquet, and a writable place."""
+    suffix = path.suffix.lower()
+    if suffix not in SERIES_SUFFIXES:
+        raise ConfigError(
+            "--series", f"unknown format {suffix or path.name!r}: use {', '.join(SERIES_SUFFIXES)}"
+        )
+    if suffix == ".parquet":
+        try:
+            import pyarrow.parquet  # noqa: F401
+        except ImportError:
+            raise ConfigError(
+                "--series", "writing .parquet needs pyarrow: pip install 'microgait[data]'"
+            ) from None
+    _check_output_file("--series", path)
+
+
+def _parse_set(items: tuple[str, ...]) -> dict[str, Any]:
+    """``--set KEY=VALUE`` items as typed gait overrides; an unknown KEY lists the valid ones."""
+    from microgait.api import check_gait_keys
+    from microgait.planning.gait import parse_set_option
+
+    keys = [item.partition("=")[0].strip() for item in items if "=" in item]
+    check_gait_keys([key for key in keys if key], "--set")
+    return parse_set_option(items)
+
+
+def _condition_names() -> str:
+    from microgait.api import conditions
+
+    return ", ".join(conditions())
+
+
+class _LazyHelpOption(click.Option):
+    """An option whose help text is made when ``--help`` is shown (``help_text()``), so
+    that what it lists (the conditions) is imported only then."""
+
+    def __init__(self, *args: Any, help_text: Callable[[], str], **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._help_text = help_text
+
+    def get_help_record(self, ctx: click.Context) -> tuple[str, str] | None:
+        self.help = self._help_text()
+        return super().get_help_record(ctx)
 
 
 def _positive_finite(
@@ -184,7 +237,9 @@ def course(seed: int, as_json: bool) -> None:
         click.echo(json.dumps(c.to_dict()))
         return
     click.echo(f"course seed {seed}: {c.n_pairs} handrail pairs, {len(c.anchors)} anchors")
-    click.echo(f"{'id':>4} {'pair':>4} {'side':<5} {'x':>8} {'y':>8} {'z':>8}  quaternion (w x y z)")
+    click.echo(
+        f"{'id':>4} {'pair':>4} {'side':<5} {'x':>8} {'y':>8} {'z':>8}  quaternion (w x y z)"
+    )
     for a in c.anchors:
         x, y, z = a.position
         q = " ".join(f"{v:+.4f}" for v in a.quaternion)
@@ -192,10 +247,19 @@ def course(seed: int, as_json: bool) -> None:
 
 
 @main.command()
-@click.option("--robot", "robot_name", required=True, help="Built-in robot (ypp, rpp) or a robot TOML file.")
+@click.option(
+    "--robot", "robot_name", required=True, help="Built-in robot (ypp, rpp) or a robot TOML file."
+)
 @click.option("--course-seed", required=True, callback=_seed, help="Course seed.")
-@click.option("--base-height", type=float, default=0.8, show_default=True, help="Nominal base height [m].")
-@click.option("--out", required=True, type=click.Path(dir_okay=False, path_type=Path), help="MJCF file to write.")
+@click.option(
+    "--base-height", type=float, default=0.8, show_default=True, help="Nominal base height [m]."
+)
+@click.option(
+    "--out",
+    required=True,
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="MJCF file to write.",
+)
 def scene(robot_name: str, course_seed: int, base_height: float, out: Path) -> None:
     """Write a self-contained MJCF of a trial's world (open it with python -m mujoco.viewer)."""
     from microgait.courses import generate_course
@@ -216,11 +280,17 @@ def scene(robot_name: str, course_seed: int, base_height: float, out: Path) -> N
 
 
 @main.command()
-@click.option("--robot", "robot_name", required=True,
-              help="Built-in robot (ypp, rpp) or a robot TOML file.")
-@click.option("--format", "fmt", required=True, type=click.Choice(["mjcf", "urdf"]),
-              help="mjcf: the robot's MuJoCo model alone (no course); urdf: the same links, "
-              "joints, limits and inertias with a floating root link 'base' (ROS, Pinocchio).")
+@click.option(
+    "--robot", "robot_name", required=True, help="Built-in robot (ypp, rpp) or a robot TOML file."
+)
+@click.option(
+    "--format",
+    "fmt",
+    required=True,
+    type=click.Choice(["mjcf", "urdf"]),
+    help="mjcf: the robot's MuJoCo model alone (no course); urdf: the same links, "
+    "joints, limits and inertias with a floating root link 'base' (ROS, Pinocchio).",
+)
 @click.option("--out", required=True, type=click.Path(path_type=Path), help="File to write.")
 def export(robot_name: str, fmt: str, out: Path) -> None:
     """Write a robot model for other tools (the world with a course: microgait scene)."""
@@ -242,8 +312,10 @@ def export(robot_name: str, fmt: str, out: Path) -> None:
         out.write_text(text, encoding="utf-8")
     except OSError as error:
         raise ConfigError("--out", f"cannot write {out}: {error.strerror or error}") from None
-    click.echo(f"wrote {out} ({fmt}: {model.nbody - 1} bodies, {model.njnt - 1} joints, "
-               f"{model.body_mass.sum():.3f} kg)")
+    click.echo(
+        f"wrote {out} ({fmt}: {model.nbody - 1} bodies, {model.njnt - 1} joints, "
+        f"{model.body_mass.sum():.3f} kg)"
+    )
 
 
 @main.command()
@@ -268,13 +340,20 @@ def wrench(input_path: Path, as_json: bool) -> None:
     "--robot", "robot_name", required=True, help="Built-in robot (ypp, rpp) or a robot TOML file."
 )
 @click.option("--course-seed", required=True, callback=_seed, help="Course seed.")
-@click.option("--condition", default="baseline", show_default=True, help="Gait condition name.")
+@click.option(
+    "--condition",
+    default="baseline",
+    show_default=True,
+    cls=_LazyHelpOption,
+    help_text=lambda: f"Gait condition: {_condition_names()}.",
+)
 @click.option(
     "--set",
     "overrides",
     multiple=True,
     metavar="KEY=VALUE",
-    help="Override a gait parameter (repeatable), e.g. --set stride_length_m=0.4.",
+    help="Override a gait parameter (repeatable), e.g. --set stride_length_m=0.4; an "
+    "unknown KEY lists the valid ones.",
 )
 @click.option(
     "--strides",
@@ -297,26 +376,57 @@ def wrench(input_path: Path, as_json: bool) -> None:
     help="Write time series (wrench vs feasible-set margin, contacts, base speed) to PNG.",
 )
 @click.option(
+    "--series",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Write the recorded time series (100 Hz) to this .parquet (needs microgait[data]), "
+    ".csv or .npz file.",
+)
+@click.option(
+    "--plan-out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Write every executed stride plan (targets, base and swing trajectories, joint "
+    "trajectories at 50 Hz) to this JSON file (schema: microgait/schemas/plan.schema.json).",
+)
+@click.option(
     "--wall-budget",
     type=float,
     callback=_wall_budget,
     default=None,
     help="Wall-time budget [s]; past it the trial ends as timeout.",
 )
+@click.option("--quiet", "-q", is_flag=True, help="No progress display (shown only on a terminal).")
 def trial(
-    robot_name, course_seed, condition, overrides, strides, as_json, video, view, plot, wall_budget
+    robot_name: str,
+    course_seed: int,
+    condition: str,
+    overrides: tuple[str, ...],
+    strides: int | None,
+    as_json: bool,
+    video: Path | None,
+    view: bool,
+    plot: Path | None,
+    series: Path | None,
+    plan_out: Path | None,
+    wall_budget: float | None,
+    quiet: bool,
 ) -> None:
-    """Run one 10 m traversal of ROBOT on the course of COURSE_SEED."""
+    """Run one 10 m traversal of ROBOT on the course of COURSE_SEED (--strides N: N strides).
+
+    The same trial as microgait.run_trial() in Python."""
+    from microgait import api
     from microgait.execution.session import run_cli_trial
-    from microgait.planning.gait import condition_params, parse_set_option
     from microgait.robots import load_robot
 
     robot = load_robot(robot_name)
-    changes = parse_set_option(overrides)
-    gait = condition_params(condition, changes)
+    changes = _parse_set(overrides)
+    gait = api.gait_params(condition, **changes)
     if view:
         _check_display()
-    for flag, path in (("--plot", plot), ("--video", video)):
+    if series is not None:
+        _check_series_file(series)
+    for flag, path in (("--plot", plot), ("--video", video), ("--plan-out", plan_out)):
         if path is not None:
             _check_output_file(flag, path)
     try:
@@ -330,7 +440,9 @@ def trial(
             view=view,
             plot=plot,
             wall_budget_s=wall_budget,
-            live=not as_json,
+            live=not (as_json or quiet) and sys.stderr.isatty(),
+            series=series,
+            plan_out=plan_out,
         )
     except KinematicsError as error:  # no start stance: name what the user set
         culprit = next((k for k in ("base_height_m", "stance_length_m") if k in changes), None)
@@ -347,39 +459,109 @@ def trial(
 
 
 @main.command()
-@click.option("--config", "config_path", type=click.Path(dir_okay=False, path_type=Path), default=None,
-              help="Study TOML file (default: the paper's study).")
-@click.option("--quick", is_flag=True, help="A small study (2 courses, both robots, all conditions, 2 m).")
+@click.option(
+    "--config",
+    "config_path",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Study TOML file (default: the paper's study).",
+)
+@click.option(
+    "--quick", is_flag=True, help="A small study (2 courses, both robots, all conditions, 2 m)."
+)
 @click.option("--robots", default=None, help="Comma-separated robots, e.g. ypp,rpp.")
-@click.option("--conditions", default=None, help="Comma-separated conditions, e.g. baseline,speed-slow.")
+@click.option(
+    "--conditions",
+    default=None,
+    cls=_LazyHelpOption,
+    help_text=lambda: (
+        f"Comma-separated conditions, e.g. baseline,speed-slow (of {_condition_names()})."
+    ),
+)
 @click.option("--courses", default=None, help="Half-open range of course seeds A:B, e.g. 0:100.")
-@click.option("--workers", type=click.IntRange(min=1, max=256), default=None,  # MAX_WORKERS
-              help="Worker processes (default: all cores; at most 256).")
-@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path),
-              help="Study directory (ledger trials.sqlite, report).")
+@click.option(
+    "--workers",
+    type=click.IntRange(min=1, max=256),
+    default=None,  # MAX_WORKERS
+    help="Worker processes (default: all cores; at most 256).",
+)
+@click.option(
+    "--out",
+    "out_dir",
+    required=True,
+    type=click.Path(file_okay=False, path_type=Path),
+    help="Study directory (ledger trials.sqlite, report).",
+)
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
-@click.option("--executor", "executor_kind", type=click.Choice(["local", "dask"]), default="local",
-              show_default=True, help="Where trials run: a process pool here, or a Dask cluster (microgait[cluster]).")
-@click.option("--scheduler", default=None, metavar="ADDRESS",
-              help="Dask scheduler to use, tcp://HOST:PORT or tls://HOST:PORT (default: a local cluster on loopback).")
-@click.option("--tls-ca", type=click.Path(dir_okay=False, path_type=Path), default=None,
-              help="CA certificate (PEM) of a tls:// scheduler.")
-@click.option("--tls-cert", type=click.Path(dir_okay=False, path_type=Path), default=None,
-              help="Client certificate (PEM) for a tls:// scheduler.")
-@click.option("--tls-key", type=click.Path(dir_okay=False, path_type=Path), default=None,
-              help="Client private key (PEM) for a tls:// scheduler.")
-@click.option("--insecure", is_flag=True,
-              help="Allow a plain tcp:// --scheduler on another machine (unencrypted, "
-              "unauthenticated); refused otherwise.")
-@click.option("--paper", is_flag=True,
-              help="The paper's study: 100 courses x 2 robots x 8 conditions (1600 trials, 10 m).")
-@click.option("--force", is_flag=True,
-              help="Write into a non-empty folder that is not a study (its report.md, "
-              "trials.csv, ... are overwritten).")
+@click.option(
+    "--executor",
+    "executor_kind",
+    type=click.Choice(["local", "dask"]),
+    default="local",
+    show_default=True,
+    help="Where trials run: a process pool here, or a Dask cluster (microgait[cluster]).",
+)
+@click.option(
+    "--scheduler",
+    default=None,
+    metavar="ADDRESS",
+    help="Dask scheduler to use, tcp://HOST:PORT or tls://HOST:PORT (default: a local cluster on loopback).",
+)
+@click.option(
+    "--tls-ca",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="CA certificate (PEM) of a tls:// scheduler.",
+)
+@click.option(
+    "--tls-cert",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Client certificate (PEM) for a tls:// scheduler.",
+)
+@click.option(
+    "--tls-key",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Client private key (PEM) for a tls:// scheduler.",
+)
+@click.option(
+    "--insecure",
+    is_flag=True,
+    help="Allow a plain tcp:// --scheduler on another machine (unencrypted, "
+    "unauthenticated); refused otherwise.",
+)
+@click.option(
+    "--paper",
+    is_flag=True,
+    help="The paper's study: 100 courses x 2 robots x 8 conditions (1600 trials, 10 m).",
+)
+@click.option(
+    "--force",
+    is_flag=True,
+    help="Write into a non-empty folder that is not a study (its report.md, "
+    "trials.csv, ... are overwritten).",
+)
 @_correction_option
-def study(config_path, quick, robots, conditions, courses, workers, out_dir, no_progress,
-          executor_kind, scheduler, tls_ca, tls_cert, tls_key, insecure, paper, force,
-          correction) -> None:
+def study(
+    config_path,
+    quick,
+    robots,
+    conditions,
+    courses,
+    workers,
+    out_dir,
+    no_progress,
+    executor_kind,
+    scheduler,
+    tls_ca,
+    tls_cert,
+    tls_key,
+    insecure,
+    paper,
+    force,
+    correction,
+) -> None:
     """Run a design study (resumable: finished trials are skipped) and write its report.
 
     Without --config or --quick it runs the paper's study (also --paper)."""
@@ -393,18 +575,34 @@ def study(config_path, quick, robots, conditions, courses, workers, out_dir, no_
     if insecure and executor_kind != "dask":
         raise ConfigError("--insecure", "needs --executor dask")
     if executor_kind == "local":
-        dask_only = {"--scheduler": scheduler, "--tls-ca": tls_ca, "--tls-cert": tls_cert, "--tls-key": tls_key}
+        dask_only = {
+            "--scheduler": scheduler,
+            "--tls-ca": tls_ca,
+            "--tls-cert": tls_cert,
+            "--tls-key": tls_key,
+        }
         for flag, value in dask_only.items():
             if value is not None:
                 raise ConfigError(flag, "needs --executor dask")
     elif scheduler is not None and workers is not None:
-        raise ConfigError("--workers", "sizes the local Dask cluster; a --scheduler has its own workers")
-    definition = load_study(config_path) if config_path else (quick_study() if quick else default_study())
-    definition = apply_overrides(definition, robots=robots, conditions=conditions, courses=courses, workers=workers)
+        raise ConfigError(
+            "--workers", "sizes the local Dask cluster; a --scheduler has its own workers"
+        )
+    definition = (
+        load_study(config_path) if config_path else (quick_study() if quick else default_study())
+    )
+    definition = apply_overrides(
+        definition, robots=robots, conditions=conditions, courses=courses, workers=workers
+    )
     if executor_kind == "local":
         summary = run_study(
-            definition, out_dir, workers=workers, progress=not no_progress, correction=correction,
-            force=force, config_path=config_path,
+            definition,
+            out_dir,
+            workers=workers,
+            progress=not no_progress,
+            correction=correction,
+            force=force,
+            config_path=config_path,
         )
     else:
         from microgait.study.dask_executor import (
@@ -424,8 +622,13 @@ def study(config_path, quick, robots, conditions, courses, workers, out_dir, no_
             workers=local_workers, scheduler=scheduler, tls=tls, insecure=insecure
         ) as executor:
             summary = run_study(
-                definition, out_dir, progress=not no_progress, executor=executor,
-                correction=correction, force=force, config_path=config_path,
+                definition,
+                out_dir,
+                progress=not no_progress,
+                executor=executor,
+                correction=correction,
+                force=force,
+                config_path=config_path,
             )
     click.echo(
         f"{summary.total} trials ({summary.skipped} already done, {summary.ran} run) in "
@@ -437,9 +640,14 @@ def study(config_path, quick, robots, conditions, courses, workers, out_dir, no_
 
 @main.command()
 @click.argument("out_dir", type=click.Path(file_okay=False, path_type=Path))
-@click.option("--out", "dest", type=click.Path(file_okay=False, path_type=Path), default=None,
-              help="Write the report files here (default: the study directory; use it for a "
-              "study on read-only storage).")
+@click.option(
+    "--out",
+    "dest",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=None,
+    help="Write the report files here (default: the study directory; use it for a "
+    "study on read-only storage).",
+)
 @_correction_option
 def report(out_dir: Path, dest: Path | None, correction: str) -> None:
     """(Re)write the report of a study directory: tables, statistics, heatmaps."""
@@ -451,21 +659,59 @@ def report(out_dir: Path, dest: Path | None, correction: str) -> None:
 
 @main.command()
 @click.option("--robot", "robot_name", default="ypp", show_default=True, help="Robot to measure.")
-@click.option("--repeats", type=click.IntRange(min=1), default=3, show_default=True, help="Repeats per figure.")
+@click.option(
+    "--repeats",
+    type=click.IntRange(min=1),
+    default=3,
+    show_default=True,
+    help="Repeats per figure.",
+)
 @click.option("--no-parallel", is_flag=True, help="Skip the 2-worker efficiency measurement.")
 @click.option(
-    "--memory-trials", type=click.IntRange(min=0), default=12, show_default=True,
+    "--memory-trials",
+    type=click.IntRange(min=0),
+    default=12,
+    show_default=True,
     help="Trials of the memory-growth measurement (0 or < 4 skips it).",
 )
+@click.option(
+    "--study",
+    "with_study",
+    is_flag=True,
+    help="Also time a 2-worker study of 20 10 m trials (study_floor_ratio; minutes).",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print the figures as one JSON object.")
-def bench(robot_name: str, repeats: int, no_parallel: bool, memory_trials: int, as_json: bool) -> None:
-    """Measure step costs, planning time, throughput and memory (see docs/performance.md)."""
+def bench(
+    robot_name: str,
+    repeats: int,
+    no_parallel: bool,
+    memory_trials: int,
+    with_study: bool,
+    as_json: bool,
+) -> None:
+    """Measure step costs, planning time, throughput and memory (see docs/performance.md).
+
+    A line per stage goes to stderr (with the elapsed time), so logs show progress."""
     from microgait.bench import format_bench, run_bench
     from microgait.robots import BUILTIN_ROBOTS
 
     if robot_name not in BUILTIN_ROBOTS:
-        raise ConfigError("--robot", f"unknown robot {robot_name!r} (one of {', '.join(BUILTIN_ROBOTS)})")
-    result = run_bench(robot_name, repeats, parallel=not no_parallel, memory_trials=memory_trials)
+        raise ConfigError(
+            "--robot", f"unknown robot {robot_name!r} (one of {', '.join(BUILTIN_ROBOTS)})"
+        )
+    start = time.perf_counter()
+
+    def log(line: str) -> None:
+        click.echo(f"[{time.perf_counter() - start:6.0f} s] {line}", err=True)
+
+    result = run_bench(
+        robot_name,
+        repeats,
+        parallel=not no_parallel,
+        memory_trials=memory_trials,
+        study=with_study,
+        log=log,
+    )
     click.echo(json.dumps(result) if as_json else format_bench(result))
 
 
@@ -474,37 +720,84 @@ if __name__ == "__main__":  # pragma: no cover
 
 
 @main.command("probe-monitor")
-@click.option("--probes", type=click.IntRange(min=1, max=100_000), default=200, show_default=True,
-              help="Number of probes (random stances and loads).")
-@click.option("--seed", callback=_seed, default="2", show_default=True,
-              help="Probe set seed (the defaults were calibrated on seed 1: use others to test).")
-@click.option("--robot", "robot_name", default="ypp,rpp", show_default=True,
-              help="Robot name or TOML file, or several separated by commas (--probes each).")
-@click.option("--workers", type=click.IntRange(min=1, max=256), default=1, show_default=True,
-              help="Processes that simulate probes.")
-@click.option("--hold", "hold_s", type=click.FloatRange(min=0.0, max=30.0), default=0.5,
-              show_default=True, help="How long each probe holds its load [s] (the gait's "
-              "two-contact phases last 0.2-0.5 s; longer holds probe sustained loads).")
-@click.option("--calibrate", is_flag=True,
-              help="Fit the monitor's patch moment and deratings to these probes and print them.")
-@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
-              help="Monitor (gait) parameter overrides, e.g. monitor_contact_model=point.")
-@click.option("--plot", "plot_path", type=click.Path(dir_okay=False, path_type=Path), default=None,
-              help="Write the calibration plot (PNG).")
+@click.option(
+    "--probes",
+    type=click.IntRange(min=1, max=100_000),
+    default=200,
+    show_default=True,
+    help="Number of probes (random stances and loads).",
+)
+@click.option(
+    "--seed",
+    callback=_seed,
+    default="2",
+    show_default=True,
+    help="Probe set seed (the defaults were calibrated on seed 1: use others to test).",
+)
+@click.option(
+    "--robot",
+    "robot_name",
+    default="ypp,rpp",
+    show_default=True,
+    help="Robot name or TOML file, or several separated by commas (--probes each).",
+)
+@click.option(
+    "--workers",
+    type=click.IntRange(min=1, max=256),
+    default=1,
+    show_default=True,
+    help="Processes that simulate probes.",
+)
+@click.option(
+    "--hold",
+    "hold_s",
+    type=click.FloatRange(min=0.0, max=30.0),
+    default=0.5,
+    show_default=True,
+    help="How long each probe holds its load [s] (the gait's "
+    "two-contact phases last 0.2-0.5 s; longer holds probe sustained loads).",
+)
+@click.option(
+    "--calibrate",
+    is_flag=True,
+    help="Fit the monitor's patch moment and deratings to these probes and print them.",
+)
+@click.option(
+    "--set",
+    "overrides",
+    multiple=True,
+    metavar="KEY=VALUE",
+    help="Monitor (gait) parameter overrides, e.g. monitor_contact_model=point.",
+)
+@click.option(
+    "--plot",
+    "plot_path",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Write the calibration plot (PNG).",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON.")
-def probe_monitor(probes: int, seed: int, robot_name: str, workers: int, hold_s: float,
-                  calibrate: bool,
-                  overrides: tuple[str, ...], plot_path: Path | None, as_json: bool) -> None:
+def probe_monitor(
+    probes: int,
+    seed: int,
+    robot_name: str,
+    workers: int,
+    hold_s: float,
+    calibrate: bool,
+    overrides: tuple[str, ...],
+    plot_path: Path | None,
+    as_json: bool,
+) -> None:
     """Check the wrench monitor against simulated detachment (random stances, growing
     external wrenches): agreement, false-safe and false-unsafe rates."""
     from microgait.execution import monitor_probe as mp
-    from microgait.planning.gait import GaitParams, gait_from_dict, parse_set_option
+    from microgait.planning.gait import GaitParams, gait_from_dict
     from microgait.robots import load_robot
 
     robots = [load_robot(name.strip()) for name in robot_name.split(",") if name.strip()]
     if not robots:
         raise ConfigError("--robot", "names no robot")
-    gait = gait_from_dict(parse_set_option(overrides)) if overrides else GaitParams()
+    gait = gait_from_dict(_parse_set(overrides)) if overrides else GaitParams()
     if plot_path is not None:
         _check_writable("--plot", plot_path)
     runs = [(robot, mp.run_probes(robot, probes, seed, workers, gait, hold_s)) for robot in robots]
@@ -516,11 +809,14 @@ def probe_monitor(probes: int, seed: int, robot_name: str, workers: int, hold_s:
     margins = [mp.probe_margin(c, settings, robot) for robot, rc in runs for c in rc]
     result = mp.evaluate(cases, margins, settings.threshold_n)
     result.update(
-        robot=",".join(r.name for r in robots), seed=seed, contact_model=settings.contact_model,
+        robot=",".join(r.name for r in robots),
+        seed=seed,
+        contact_model=settings.contact_model,
         patch_moment_nm=list(settings.patch_moment_nm),
         force_derating=list(settings.force_derating),
         torque_derating=list(settings.torque_derating),
-        calibrated=calibrate, hold_s=hold_s,
+        calibrated=calibrate,
+        hold_s=hold_s,
     )
     if plot_path is not None:
         mp.calibration_plot(cases, margins, settings.threshold_n, str(plot_path))
@@ -532,6 +828,7 @@ def probe_monitor(probes: int, seed: int, robot_name: str, workers: int, hold_s:
         f"simulation; agreement {result['agreement']:.3f}, false safe "
         f"{result['false_safe_rate']:.3f}, false unsafe {result['false_unsafe_rate']:.3f}"
     )
+
     def triple(values: tuple[float, ...]) -> str:
         return "/".join(f"{v:g}" for v in values)
 
@@ -542,8 +839,10 @@ def probe_monitor(probes: int, seed: int, robot_name: str, workers: int, hold_s:
         f"threshold {settings.threshold_n:g} N"
     )
     for g, row in result["by_grasps"].items():
-        click.echo(f"  {g} grasps: {row['n']} probes, {row['let_go']} let go, agreement "
-                   f"{row['agreement']:.3f}, false safe {row['false_safe']}, false unsafe {row['false_unsafe']}")
+        click.echo(
+            f"  {g} grasps: {row['n']} probes, {row['let_go']} let go, agreement "
+            f"{row['agreement']:.3f}, false safe {row['false_safe']}, false unsafe {row['false_unsafe']}"
+        )
 
 
 def _check_writable(flag: str, path: Path) -> None:

@@ -11,17 +11,20 @@ imageio (the ``video`` extra) already requires, and imageio-ffmpeg encodes H.264
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass
 from enum import Enum
 from pathlib import Path
+from typing import cast
 
 import mujoco
 import numpy as np
 
 from microgait import _gl
 from microgait.errors import ConfigError
-from microgait.execution.trial import TrialOptions, TrialResult, TrialRunner
+from microgait.execution.trial import TrialResult, TrialRunner
 from microgait.planning.gait import GaitParams
+from microgait.planning.stride import StridePlanner
 from microgait.robots.mjcf import RobotIndex
 from microgait.robots.spec import RobotSpec
 
@@ -123,17 +126,24 @@ def reference_geoms(model: mujoco.MjModel, base_position: np.ndarray) -> list[Re
     centre_x, centre_y = (xs[-1] + xs[0]) / 2.0, (ys[-1] + ys[0]) / 2.0
     box = mujoco.mjtGeom.mjGEOM_BOX
     for y in ys:
-        geoms.append(RenderGeom(box, np.array([half_x, w, w]), np.array([centre_x, y, z]), eye,
-                                colour(y)))
+        geoms.append(
+            RenderGeom(box, np.array([half_x, w, w]), np.array([centre_x, y, z]), eye, colour(y))
+        )
     for x in xs:
-        geoms.append(RenderGeom(box, np.array([w, half_y, w]), np.array([x, centre_y, z]), eye,
-                                colour(x)))
+        geoms.append(
+            RenderGeom(box, np.array([w, half_y, w]), np.array([x, centre_y, z]), eye, colour(x))
+        )
     # mjGEOM_ARROW points along its frame's z: rotate z onto +x
     to_x = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])
-    geoms.append(RenderGeom(
-        mujoco.mjtGeom.mjGEOM_ARROW, np.array([AXIS_RADIUS_M, AXIS_RADIUS_M, AXIS_LENGTH_M]),
-        np.array([0.0, 0.0, z + 2.0 * w]), to_x, np.array(_AXIS_RGBA),
-    ))
+    geoms.append(
+        RenderGeom(
+            mujoco.mjtGeom.mjGEOM_ARROW,
+            np.array([AXIS_RADIUS_M, AXIS_RADIUS_M, AXIS_LENGTH_M]),
+            np.array([0.0, 0.0, z + 2.0 * w]),
+            to_x,
+            np.array(_AXIS_RGBA),
+        )
+    )
     return geoms
 
 
@@ -143,7 +153,11 @@ def add_render_geoms(scene: mujoco.MjvScene, geoms: list[RenderGeom]) -> None:
         if scene.ngeom >= scene.maxgeom:
             return
         mujoco.mjv_initGeom(
-            scene.geoms[scene.ngeom], geom.type, geom.size, geom.pos, geom.mat.ravel(),
+            scene.geoms[scene.ngeom],
+            geom.type,
+            geom.size,
+            geom.pos,
+            geom.mat.ravel(),
             geom.rgba.astype(np.float32),
         )
         scene.ngeom += 1
@@ -227,18 +241,26 @@ class _VideoWriter:
         self.renderer.update_scene(data, camera=self.camera)
         states = gripper_states(data, self.index)
         markers = [
-            RenderGeom(mujoco.mjtGeom.mjGEOM_SPHERE, np.full(3, self.marker_radius_m),
-                       data.xpos[body].copy(), np.eye(3), np.array(_STATE_RGBA[state]))
+            RenderGeom(
+                mujoco.mjtGeom.mjGEOM_SPHERE,
+                np.full(3, self.marker_radius_m),
+                data.xpos[body].copy(),
+                np.eye(3),
+                np.array(_STATE_RGBA[state]),
+            )
             for body, state in zip(self.index.gripper_body, states)
         ]
         add_render_geoms(self.renderer.scene, self.reference + markers)
         white = (255, 255, 255)
         advance = float(data.qpos[0]) - self.x_start
         status = f"t {data.time:7.2f} s   stride {self.runner.strides + 1}   x {advance:+.2f} m"
-        lines = [
+        lines: list[list[tuple[str, tuple[int, ...]]]] = [
             [(status, white)],
-            [piece for name, state in zip(self.limbs, states)
-             for piece in ((f"{name} ", white), (f"{state.value}   ", _rgb(state)))],
+            [
+                piece
+                for name, state in zip(self.limbs, states)
+                for piece in ((f"{name} ", white), (f"{state.value}   ", _rgb(state)))
+            ],
         ]
         return self.overlay.draw(self.renderer.render(), lines)
 
@@ -270,16 +292,32 @@ def run_cli_trial(
     plot: Path | None = None,
     wall_budget_s: float | None = None,
     live: bool = True,
+    series: Path | None = None,
+    plan_out: Path | None = None,
 ) -> TrialResult:
-    """Run a trial for the CLI with the requested outputs."""
-    options = TrialOptions(
-        wall_time_budget_s=wall_budget_s,
-        max_strides=strides,
-        progress=_live_progress if live else None,
-        record_every=10 if plot else 0,
+    """Run a trial for the CLI with the requested outputs.
+
+    The trial is :func:`microgait.api.runner_for`'s (the Python API's); it records its
+    time series only for ``plot`` or ``series``. ``live`` writes a one-line progress
+    display to stderr (the CLI passes it only for a terminal). ``series`` is written by
+    suffix (``TrialSeries.save``); ``plan_out`` gets every stride plan the trial started
+    (:mod:`microgait.execution.plan_export`).
+    """
+    from microgait.api import runner_for
+
+    runner = runner_for(
+        robot, course_seed, gait, condition, strides=strides, record=bool(plot or series)
     )
-    runner = TrialRunner(robot, course_seed, gait, condition, options)
-    callbacks = []
+    options = runner.options
+    options.wall_time_budget_s = wall_budget_s
+    options.progress = _live_progress if live else None
+    recorder = None
+    if plan_out is not None:
+        from microgait.execution.plan_export import PlanRecorder
+
+        recorder = PlanRecorder(runner.planner, clock=lambda: float(runner.data.time))
+        runner.planner = cast(StridePlanner, recorder)  # a stand-in: plan() and the rest
+    callbacks: list[Callable[[mujoco.MjModel, mujoco.MjData], object]] = []
     writer = None
     viewer = None
     if video is not None:
@@ -296,7 +334,12 @@ def run_cli_trial(
             ) from None
         callbacks.append(lambda m, d: viewer.sync())
     if callbacks:
-        options.frame_callback = lambda m, d: [cb(m, d) for cb in callbacks]
+
+        def each_frame(model: mujoco.MjModel, data: mujoco.MjData) -> None:
+            for callback in callbacks:
+                callback(model, data)
+
+        options.frame_callback = each_frame
     try:
         result = runner.run()
     finally:
@@ -310,4 +353,13 @@ def run_cli_trial(
         from microgait.metrics.plots import plot_trial
 
         plot_trial(runner, result, plot)
+    if series is not None:
+        runner.series.save(series)
+    if plan_out is not None and recorder is not None:
+        from microgait.execution.plan_export import plan_document, write_plan
+
+        document = plan_document(
+            recorder.strides, robot, course_seed, condition, gait, runner.strides
+        )
+        write_plan(plan_out, document)
     return result
