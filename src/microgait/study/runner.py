@@ -8,6 +8,7 @@ flight; running the same study again in the same directory runs only what is mis
 from __future__ import annotations
 
 import importlib
+import math
 import sys
 import time
 from collections import Counter
@@ -75,7 +76,9 @@ def run_study(
             then ``os.cpu_count()``); ignored when ``executor`` is given.
         trial_fn: job dict -> result dict, a picklable module-level function, or its name
             ``"module:function"``; default ``microgait.execution.trial.run_trial_job``.
-        progress: show a progress bar (only when stderr is a terminal).
+        progress: show the progress: a bar on a terminal, else a line on stderr at the
+            start, every tenth of the trials and at least every 30 s (as trials end):
+            ``study: 12/64 trials done (3 failed), 1m05s elapsed, ETA 4m20s``.
         executor: where trials run (default :class:`LocalExecutor`).
         report: write the report (``report.write_report``) at the end.
         correction: the report's multiple-comparison correction (``none``: the paper's
@@ -115,13 +118,21 @@ def run_study(
             from microgait.study.report import write_report
 
             try:
-                files = tuple(write_report(out, correction))
+                with Interrupts():
+                    files = tuple(write_report(out, correction))
             except ConfigError as error:  # every trial is in the ledger: say so
                 saved = sum(1 for row in rows)
                 raise ConfigError(
                     error.field,
                     f"{error.message}; {saved} of {len(keyed)} trials are saved in the ledger: "
                     f"fix this and run `microgait report {out}`",
+                ) from None
+            except StudyInterrupted as stop:
+                raise StudyInterrupted(
+                    stop.signum,
+                    f"interrupted by {_signal_text(stop)} while writing the report: {len(rows)} "
+                    f"of {len(keyed)} trials saved in {out}; run `microgait report {out}` (or "
+                    f"the same command again) to write the report",
                 ) from None
     reasons = Counter(row["failure_reason"] for row in rows if not row["success"])
     return StudySummary(
@@ -175,10 +186,15 @@ def _run_todo(
         saved = len(study_keys & ledger.finished_keys())
         raise StudyInterrupted(
             stop.signum,
-            f"interrupted by {stop.signal_name}: {saved} of {len(keyed)} trials saved in "
+            f"interrupted by {_signal_text(stop)}: {saved} of {len(keyed)} trials saved in "
             f"{out} ({saved - (len(keyed) - len(todo))} run now); run the same command "
             f"again to resume",
         ) from None
+
+
+def _signal_text(stop: StudyInterrupted) -> str:
+    """``SIGTERM``; ``SIGINT (Ctrl-C)``."""
+    return f"{stop.signal_name} (Ctrl-C)" if stop.signal_name == "SIGINT" else stop.signal_name
 
 
 def _close(results: Any) -> None:
@@ -241,17 +257,40 @@ def _write_definition(
     write_text_atomic(out / MANIFEST_FILE, write_manifest_text(manifest))
 
 
+#: Off a terminal the progress is a plain line on stderr: when the run starts, every
+#: ``ceil(total / LOG_LINES)`` trials, and after a trial that ends LOG_EVERY_S or more
+#: after the last line.
+LOG_LINES = 10
+LOG_EVERY_S = 30.0
+
+
+def _duration(seconds: float) -> str:
+    """``45s``, ``4m05s``, ``2h03m``."""
+    seconds = max(0, round(seconds))
+    if seconds < 60:
+        return f"{seconds}s"
+    if seconds < 3600:
+        return f"{seconds // 60}m{seconds % 60:02d}s"
+    return f"{seconds // 3600}h{seconds % 3600 // 60:02d}m"
+
+
 class _Progress:
-    """A rich progress bar with ETA and running success counts (silent off a terminal)."""
+    """Progress of the trials to run: a rich bar with ETA and running counts on a terminal,
+    a plain line now and then otherwise (a log file, CI): count, failures, ETA."""
 
     def __init__(self, total: int, enabled: bool) -> None:
-        self.enabled = enabled and total > 0 and sys.stderr.isatty()
+        self.enabled = enabled and total > 0
+        self.tty = sys.stderr.isatty()
         self.ok = self.failed = 0
         self._progress: Any = None
         self._total = total
+        self._every = max(1, math.ceil(total / LOG_LINES))
+        self._started = self._last_line = time.monotonic()
 
     def __enter__(self) -> Self:
-        if self.enabled:
+        if self.enabled and not self.tty:
+            self._line(f"study: {self._total} trials to run")
+        if self.enabled and self.tty:
             from rich.console import Console
             from rich.progress import (
                 BarColumn,
@@ -283,6 +322,23 @@ class _Progress:
             self.failed += 1
         if self._progress is not None:
             self._progress.update(self._task, advance=1, ok=self.ok, failed=self.failed)
+        elif self.enabled:
+            done, now = self.ok + self.failed, time.monotonic()
+            if (
+                done % self._every == 0
+                or done == self._total
+                or now - self._last_line >= LOG_EVERY_S
+            ):
+                elapsed = now - self._started
+                eta = elapsed / done * (self._total - done)
+                self._line(
+                    f"study: {done}/{self._total} trials done ({self.failed} failed), "
+                    f"{_duration(elapsed)} elapsed, ETA {_duration(eta)}"
+                )
+
+    def _line(self, text: str) -> None:
+        print(text, file=sys.stderr, flush=True)
+        self._last_line = time.monotonic()
 
     def __exit__(self, *exc: object) -> None:
         if self._progress is not None:
