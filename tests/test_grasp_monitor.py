@@ -60,3 +60,23 @@ def test_a_close_range_reading_counts_as_held() -> None:
     stance = np.ones(1, dtype=bool)
     assert monitor.update_block(touch, near, stance) is None
     assert monitor.update_block(touch, far, stance) == 0
+
+
+def test_ranges_are_cast_only_for_stance_grippers_that_lost_touch() -> None:
+    """With a range function, the monitor asks only where the range decides anything,
+    and gives the same verdicts as with the readings of every step."""
+    asked: list[int] = []
+    detached = np.zeros((60, 4), dtype=bool)
+    detached[20 : 20 + DETACH_STEPS, 2] = True  # whole blocks: the block-end range holds
+    stance = np.array([True, True, True, False])
+    with_arrays = GraspMonitor(4, RADIUS)
+    with_calls = GraspMonitor(4, RADIUS)
+    for touch, proximity in blocks(detached):
+        expected = with_arrays.update_block(touch, proximity, stance)
+
+        def ranges(k: int, _p: np.ndarray = proximity) -> float:
+            asked.append(k)
+            return float(_p[-1, k])
+
+        assert with_calls.update_block(touch, ranges, stance) == expected
+    assert set(asked) == {2}  # the one stance gripper whose touch was lost

@@ -29,6 +29,7 @@ Either condition pauses the task: the trial ends with ``grasp_lost`` or
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -70,22 +71,43 @@ class GraspMonitor:
         self.lost_steps = np.zeros(n_limbs, dtype=int)
         self.range_limit = gripper_radius_m + DETACH_RANGE_M
 
+    def _all_held(self, stance: np.ndarray) -> int | None:
+        """Every stance grasp held through the block: a run that ended exactly at the
+        last block's end may already be long enough; the counts restart."""
+        held_too_long = np.flatnonzero(stance & (self.lost_steps >= DETACH_STEPS))
+        self.lost_steps[:] = 0
+        return int(held_too_long[0]) if len(held_too_long) else None
+
     def update_block(
-        self, touch: np.ndarray, proximity: np.ndarray, stance: np.ndarray
+        self,
+        touch: np.ndarray,
+        proximity: np.ndarray | Callable[[int], float],
+        stance: np.ndarray,
     ) -> int | None:
         """Returns the index of a lost stance gripper, or None.
 
         Args:
-            touch: (n, L) touch readings [N] of n consecutive steps; proximity: (n, L)
-                rangefinder readings [m] (-1: nothing in range).
+            touch: (n, L) touch readings [N] of n consecutive steps.
+            proximity: (n, L) range readings [m] (-1: nothing in range), or a function
+                giving gripper k's range at the block's end, called only for the stance
+                grippers that lost touch in the block (the rays are cast on demand,
+                execution/proximity.py).
             stance: (L,) bool, which limbs should be holding (constant over the block).
         """
-        detached = (touch <= 0.0) & ((proximity < 0.0) | (proximity > self.range_limit))
+        no_touch = touch <= 0.0
+        if callable(proximity):
+            if not (no_touch & stance).any():  # the common case: every grasp touches
+                return self._all_held(stance)
+            ranges = np.zeros(touch.shape[1])
+            for k in np.flatnonzero(stance & no_touch.any(axis=0)):
+                ranges[k] = proximity(int(k))
+            far = (ranges < 0.0) | (ranges > self.range_limit)
+            detached = no_touch & far
+        else:
+            detached = no_touch & ((proximity < 0.0) | (proximity > self.range_limit))
         if not (detached & stance).any():  # the common case: every stance grasp holds
-            held_too_long = np.flatnonzero(stance & (self.lost_steps >= DETACH_STEPS))
-            self.lost_steps[:] = 0
-            return int(held_too_long[0]) if len(held_too_long) else None
-        lost = None
+            return self._all_held(stance)
+        lost: int | None = None
         for k in range(detached.shape[1]):
             if not stance[k]:
                 self.lost_steps[k] = 0
@@ -94,10 +116,10 @@ class GraspMonitor:
             ok_rows = np.flatnonzero(~column)
             if len(ok_rows) == 0:
                 self.lost_steps[k] += len(column)
-                longest = self.lost_steps[k]
+                longest = int(self.lost_steps[k])
             else:
                 leading = int(ok_rows[0])
-                longest = max(self.lost_steps[k] + leading, _longest_run(column))
+                longest = max(int(self.lost_steps[k]) + leading, _longest_run(column))
                 self.lost_steps[k] = len(column) - 1 - int(ok_rows[-1])
             if longest >= DETACH_STEPS and lost is None:
                 lost = k

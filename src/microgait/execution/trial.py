@@ -197,9 +197,9 @@ class TrialRunner:
         self._series = SeriesBuilder(self.limb_names)
         self._built_series: TrialSeries | None = None
         self.x_start = float(self.data.qpos[0])
-        self.correction = np.zeros(6 * len(robot.limbs))
+        self.correction = np.zeros(robot.n_joints)
         self.feedback = SwingFeedback(self.limb_names, self.planner.iks, self.dt, self.correction)
-        self._q_cmd = np.zeros(6 * len(robot.limbs))
+        self._q_cmd = np.zeros(robot.n_joints)
         self._sim_budget = self.options.sim_time_budget_s
         # where the trial stands: None until it ends; then its reason (None: no failure)
         self._ended = False
@@ -507,8 +507,9 @@ class TrialRunner:
             )
         if opts.record_every and self.steps % opts.record_every < CHUNK_STEPS:
             self._sample(n_done)
-        touch = rec.touch(lo, n_done)
-        lost = self.grasp_monitor.update_block(touch, self._proximity(touch), self.grippers.stance)
+        lost = self.grasp_monitor.update_block(
+            rec.touch(lo, n_done), self._range, self.grippers.stance
+        )
         if lost is not None:
             name = self.limb_names[lost]
             raise _TrialEnd(
@@ -537,15 +538,9 @@ class TrialRunner:
         if self._distance() >= self.options.traversal_m:
             raise _Traversed
 
-    def _proximity(self, touch: np.ndarray) -> np.ndarray:
-        """The grippers' ranges for the grasp monitor's block (rows: the block's steps):
-        cast at the block's end for the stance grippers that lost touch in it, the only
-        ones whose range decides anything (execution/proximity.py); zero elsewhere."""
-        proximity = np.zeros_like(touch)
-        lost_touch = self.grippers.stance & (touch <= 0.0).any(axis=0)
-        for k in np.flatnonzero(lost_touch):
-            proximity[:, k] = self.ranges.cast(self.data, int(k))
-        return proximity
+    def _range(self, k: int) -> float:
+        """Gripper ``k``'s range now, for the grasp monitor (execution/proximity.py)."""
+        return self.ranges.cast(self.data, k)
 
     def _sample(self, n_done: int) -> None:
         """One sample of the time series (see :data:`microgait.execution.series.SIGNALS`)."""
