@@ -14,6 +14,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -49,7 +50,7 @@ def _fail(message: str) -> None:
 class _OneLineErrors(click.Group):
     """A click group whose usage and input errors are one line and exit code 2."""
 
-    def main(self, *args, **kwargs):  # type: ignore[override]
+    def main(self, *args: Any, **kwargs: Any) -> Any:
         kwargs["standalone_mode"] = False
         try:
             return super().main(*args, **kwargs)
@@ -544,23 +545,23 @@ def trial(
 )
 @_correction_option
 def study(
-    config_path,
-    quick,
-    robots,
-    conditions,
-    courses,
-    workers,
-    out_dir,
-    no_progress,
-    executor_kind,
-    scheduler,
-    tls_ca,
-    tls_cert,
-    tls_key,
-    insecure,
-    paper,
-    force,
-    correction,
+    config_path: Path | None,
+    quick: bool,
+    robots: str | None,
+    conditions: str | None,
+    courses: str | None,
+    workers: int | None,
+    out_dir: Path,
+    no_progress: bool,
+    executor_kind: str,
+    scheduler: str | None,
+    tls_ca: Path | None,
+    tls_cert: Path | None,
+    tls_key: Path | None,
+    insecure: bool,
+    paper: bool,
+    force: bool,
+    correction: str,
 ) -> None:
     """Run a design study (resumable: finished trials are skipped) and write its report.
 
@@ -811,10 +812,7 @@ def probe_monitor(
     result.update(
         robot=",".join(r.name for r in robots),
         seed=seed,
-        contact_model=settings.contact_model,
-        patch_moment_nm=list(settings.patch_moment_nm),
-        force_derating=list(settings.force_derating),
-        torque_derating=list(settings.torque_derating),
+        **{k: list(v) if isinstance(v, tuple) else v for k, v in asdict(settings).items()},
         calibrated=calibrate,
         hold_s=hold_s,
     )
@@ -832,12 +830,21 @@ def probe_monitor(
     def triple(values: tuple[float, ...]) -> str:
         return "/".join(f"{v:g}" for v in values)
 
-    click.echo(
-        f"monitor: {settings.contact_model}; for 2/3/4 grasps: patch moment "
-        f"{triple(settings.patch_moment_nm)} N m, force derating "
-        f"{triple(settings.force_derating)}, torque derating {triple(settings.torque_derating)}; "
-        f"threshold {settings.threshold_n:g} N"
-    )
+    if settings.contact_model == "compliant":
+        click.echo(
+            f"monitor: compliant; friction {settings.friction:g}, tipping moment "
+            f"{settings.tipping_moment_nm:g} N m, torsion arm {settings.torsion_arm_m:g} m, "
+            f"moment stiffness {settings.moment_stiffness_m2:g} m^2, normal stiffness ratio "
+            f"{settings.normal_stiffness_ratio:g}; threshold {settings.threshold_n:g} N "
+            "(--set monitor_friction=... etc. to use other values)"
+        )
+    else:
+        click.echo(
+            f"monitor: {settings.contact_model}; for 2/3/4 grasps: patch moment "
+            f"{triple(settings.patch_moment_nm)} N m, force derating "
+            f"{triple(settings.force_derating)}, torque derating "
+            f"{triple(settings.torque_derating)}; threshold {settings.threshold_n:g} N"
+        )
     for g, row in result["by_grasps"].items():
         click.echo(
             f"  {g} grasps: {row['n']} probes, {row['let_go']} let go, agreement "

@@ -16,7 +16,6 @@ that does not touch its anchor has missed its re-grasp.
 from __future__ import annotations
 
 from collections.abc import Sequence
-
 from enum import IntEnum
 from typing import TYPE_CHECKING, NamedTuple
 
@@ -72,7 +71,9 @@ class Event(NamedTuple):
     limb: int
 
 
-def stride_events(plan: StridePlan, limb_names: Sequence[str], dt: float, n_steps: int) -> list[Event]:
+def stride_events(
+    plan: StridePlan, limb_names: Sequence[str], dt: float, n_steps: int
+) -> list[Event]:
     """The gripper events of a stride, in execution order.
 
     Args:

@@ -105,7 +105,7 @@ def warning_offset() -> int:
     names = [f.name for f in structs["mjData"].fields]
     k = names.index("warning")
     prefix = _struct("mjData", structs, k + 1)
-    offset = getattr(prefix, "warning").offset  # a field of the generated ctypes struct
+    offset = prefix.warning.offset  # type: ignore[attr-defined]  # a generated ctypes field
     # check: counters written through the bindings read back at the offset
     model = mujoco.MjModel.from_xml_string("<mujoco/>")
     data = mujoco.MjData(model)

@@ -99,8 +99,8 @@ class GraspMonitor:
             if not (no_touch & stance).any():  # the common case: every grasp touches
                 return self._all_held(stance)
             ranges = np.zeros(touch.shape[1])
-            for k in np.flatnonzero(stance & no_touch.any(axis=0)):
-                ranges[k] = proximity(int(k))
+            for j in np.flatnonzero(stance & no_touch.any(axis=0)):
+                ranges[j] = proximity(int(j))
             far = (ranges < 0.0) | (ranges > self.range_limit)
             detached = no_touch & far
         else:

@@ -10,7 +10,6 @@ grippers that touch a rail. The set is rebuilt only when that stance changes
 from __future__ import annotations
 
 from collections.abc import Sequence
-
 from typing import TYPE_CHECKING, Any
 
 import numpy as np

@@ -40,7 +40,9 @@ if TYPE_CHECKING:
 
 #: One schedule to score: its swing schedule, the stance it starts from, the targets, the
 #: base trajectory and the swings.
-ScoreJob = tuple["SwingSchedule", "StanceState", dict[str, "Anchor"], "BaseTrajectory", dict[str, SwingPlan]]
+ScoreJob = tuple[
+    "SwingSchedule", "StanceState", dict[str, "Anchor"], "BaseTrajectory", dict[str, SwingPlan]
+]
 #: A contact configuration in a stride: (t0 [s], t1 [s], score [J]).
 Configuration = tuple[float, float, float]
 

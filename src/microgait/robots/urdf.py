@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
+from collections.abc import Iterable
 from pathlib import Path
 
 import mujoco
@@ -171,6 +172,7 @@ def _add_joint(
     rotation: np.ndarray,
 ) -> ET.Element:
     """A joint ``parent`` -> ``child`` whose child frame sits at ``origin``, ``rotation``."""
+    kind: str | None
     if joint is None:
         kind, name = "fixed", child + FIXED_SUFFIX
     else:
@@ -178,6 +180,7 @@ def _add_joint(
         name = model.joint(joint).name
         if kind is None or not model.jnt_limited[joint]:
             raise ModelBuildError(f"joint {name!r}: only limited hinges and slides are exported")
+    assert kind is not None
     element = ET.SubElement(root, "joint", name=_unique(names, name, "joint"), type=kind)
     ET.SubElement(element, "origin", xyz=_vec(origin), rpy=_rpy(rotation))
     ET.SubElement(element, "parent", link=parent)
@@ -221,14 +224,20 @@ def _add_geoms(link: ET.Element, model: mujoco.MjModel, body: int, shift: np.nda
     collides = (model.geom_contype[geoms] != 0) | (model.geom_conaffinity[geoms] != 0)
     looks = geoms[~collides] if np.any(~collides) else geoms
     for geom in looks:
-        for shape in _shapes(model, int(geom), shift):
-            _add_shape(link, "visual", *shape, rgba=model.geom_rgba[geom])
+        for name, shape, attributes, pos, rotation in _shapes(model, int(geom), shift):
+            _add_shape(
+                link, "visual", name, shape, attributes, pos, rotation, rgba=model.geom_rgba[geom]
+            )
     for geom in geoms[collides]:
-        for shape in _shapes(model, int(geom), shift):
-            _add_shape(link, "collision", *shape)
+        for name, shape, attributes, pos, rotation in _shapes(model, int(geom), shift):
+            _add_shape(link, "collision", name, shape, attributes, pos, rotation)
 
 
-def _shapes(model: mujoco.MjModel, geom: int, shift: np.ndarray):
+#: A URDF shape: name, tag, attributes, position and rotation.
+_Shape = tuple[str, str, dict[str, str], np.ndarray, np.ndarray]
+
+
+def _shapes(model: mujoco.MjModel, geom: int, shift: np.ndarray) -> list[_Shape]:
     """(name, tag, attributes, position, rotation) of the URDF shapes of one geom."""
     kind, size = mujoco.mjtGeom(int(model.geom_type[geom])), model.geom_size[geom]
     pos, rotation = model.geom_pos[geom] - shift, _rotation(model.geom_quat[geom])
@@ -259,9 +268,9 @@ def _add_shape(
     rotation: np.ndarray,
     rgba: np.ndarray | None = None,
 ) -> None:
-    element = ET.SubElement(link, tag, **({"name": name} if name else {}))
+    element = ET.SubElement(link, tag, {"name": name} if name else {})
     ET.SubElement(element, "origin", xyz=_vec(pos), rpy=_rpy(rotation))
-    ET.SubElement(ET.SubElement(element, "geometry"), shape, **attributes)
+    ET.SubElement(ET.SubElement(element, "geometry"), shape, attributes)
     if rgba is not None and tuple(rgba) != _DEFAULT_RGBA:
         colour = [str(np.float32(c)) for c in rgba]  # MuJoCo stores colours as float32
         material = ET.SubElement(element, "material", name="rgba_" + "_".join(colour))
@@ -300,7 +309,7 @@ def _num(value: float) -> str:
     return repr(value + 0.0)
 
 
-def _vec(values) -> str:
+def _vec(values: Iterable[float]) -> str:
     return " ".join(_num(v) for v in values)
 
 
