@@ -14,7 +14,6 @@ two-contact phases. Two corrections keep the limbs on task:
 from __future__ import annotations
 
 from collections.abc import Sequence
-
 from typing import TYPE_CHECKING
 
 import numpy as np

@@ -197,9 +197,9 @@ class TrialRunner:
         self._series = SeriesBuilder(self.limb_names)
         self._built_series: TrialSeries | None = None
         self.x_start = float(self.data.qpos[0])
-        self.correction = np.zeros(robot.n_joints)
+        self.correction = np.zeros(6 * len(robot.limbs))
         self.feedback = SwingFeedback(self.limb_names, self.planner.iks, self.dt, self.correction)
-        self._q_cmd = np.zeros(robot.n_joints)
+        self._q_cmd = np.zeros(6 * len(robot.limbs))
         self._sim_budget = self.options.sim_time_budget_s
         # where the trial stands: None until it ends; then its reason (None: no failure)
         self._ended = False
