@@ -13,6 +13,7 @@ nav:
   - Wrench analysis: wrench.md
   - Study: study.md
   - Cluster: cluster.md
+  - Reinforcement learning: rl.md
   - Performance: performance.md
   - Reliability: reliability.md
   - Decisions: decisions.md
