@@ -29,6 +29,7 @@ from microgait.errors import ConfigError
 
 if TYPE_CHECKING:
     from microgait.courses.anchors import Course
+    from microgait.disturbances import Disturbances
     from microgait.execution.result import TrialResult
     from microgait.execution.scene import Scene
     from microgait.execution.trial import TrialRunner
@@ -133,6 +134,8 @@ def trial_runner(
     strides: int | None = None,
     distance_m: float = TRAVERSAL_M,
     record: bool = True,
+    disturbance: Disturbances | str | Path | dict | list | None = None,
+    study_seed: int = 0,
     **gait_overrides: Any,
 ) -> TrialRunner:
     """A trial ready to run whole (``runner.run()``) or stride by stride.
@@ -149,8 +152,32 @@ def trial_runner(
     """
     gait = gait_params(condition, **gait_overrides)
     return runner_for(
-        robot, course_seed, gait, condition, strides=strides, distance_m=distance_m, record=record
+        robot,
+        course_seed,
+        gait,
+        condition,
+        strides=strides,
+        distance_m=distance_m,
+        record=record,
+        disturbance=disturbance,
+        study_seed=study_seed,
     )
+
+
+def disturbances(value: Disturbances | str | Path | dict | list | None) -> Disturbances | None:
+    """Disturbances from a disturbance TOML file, a ``[disturbance]`` table as a dict, a
+    list of them, or :class:`~microgait.disturbances.Disturbances` (None: none).
+
+    Raises:
+        ConfigError: naming the file or the field.
+    """
+    from microgait.disturbances import load_disturbances, parse_disturbances
+
+    if value is None:
+        return None
+    if isinstance(value, (str, Path)):
+        return load_disturbances(value) or None
+    return parse_disturbances(value) or None
 
 
 def runner_for(
@@ -162,6 +189,8 @@ def runner_for(
     strides: int | None = None,
     distance_m: float = TRAVERSAL_M,
     record: bool = True,
+    disturbance: Disturbances | str | Path | dict | list | None = None,
+    study_seed: int = 0,
 ) -> TrialRunner:
     """:func:`trial_runner` with the gait parameters already built (a ``GaitParams``;
     ``condition`` is then only the name the result carries)."""
@@ -181,8 +210,16 @@ def runner_for(
         max_strides=strides,
         traversal_m=float(distance_m),
         record_every=RECORD_EVERY_STEPS if record else 0,
+        disturbance=disturbances(disturbance),
+        study_seed=_study_seed(study_seed),
     )
     return TrialRunner(load_robot(robot), course_seed, gait, condition, options)
+
+
+def _study_seed(value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+        raise ConfigError("study_seed", f"must be a non-negative integer, got {value!r}")
+    return value
 
 
 def run_trial(
@@ -193,6 +230,8 @@ def run_trial(
     strides: int | None = None,
     distance_m: float = TRAVERSAL_M,
     record: bool = True,
+    disturbance: Disturbances | str | Path | dict | list | None = None,
+    study_seed: int = 0,
     **gait_overrides: Any,
 ) -> TrialResult:
     """Run one trial: plan stride by stride and execute at 1 kHz until the base advanced
@@ -207,6 +246,10 @@ def run_trial(
         distance_m: the traversal distance [m] (the paper's 10 m).
         record: keep the time series (``result.series``, 100 Hz); off, trials run a
             little faster and ``result.series`` is None.
+        disturbance: W_others (docs/disturbances.md): a disturbance TOML file, a
+            ``[disturbance]`` table as a dict (or a list of them); the log is
+            ``result.disturbances``.
+        study_seed: with ``course_seed``, the seed of the disturbances' random draws.
         **gait_overrides: gait parameters to change, e.g. ``stride_length_m=0.4``.
 
     Returns:
@@ -227,6 +270,8 @@ def run_trial(
         strides=strides,
         distance_m=distance_m,
         record=record,
+        disturbance=disturbance,
+        study_seed=study_seed,
         **gait_overrides,
     ).run()
 

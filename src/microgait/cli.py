@@ -398,6 +398,20 @@ def wrench(input_path: Path, as_json: bool) -> None:
     help="Wall-time budget [s]; past it the trial ends as timeout.",
 )
 @click.option("--quiet", "-q", is_flag=True, help="No progress display (shown only on a terminal).")
+@click.option(
+    "--disturbance",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Apply the disturbances (W_others) of this TOML file's [disturbance] table "
+    "(docs/disturbances.md); the result carries their log.",
+)
+@click.option(
+    "--study-seed",
+    callback=_seed,
+    default="0",
+    show_default=True,
+    help="Seed of the disturbances' random draws (with the course seed).",
+)
 def trial(
     robot_name: str,
     course_seed: int,
@@ -412,6 +426,8 @@ def trial(
     plan_out: Path | None,
     wall_budget: float | None,
     quiet: bool,
+    disturbance: Path | None,
+    study_seed: int,
 ) -> None:
     """Run one 10 m traversal of ROBOT on the course of COURSE_SEED (--strides N: N strides).
 
@@ -430,21 +446,43 @@ def trial(
     for flag, path in (("--plot", plot), ("--video", video), ("--plan-out", plan_out)):
         if path is not None:
             _check_output_file(flag, path)
+    disturbed = None
+    if disturbance is not None:
+        from microgait.disturbances import load_disturbances
+
+        disturbed = load_disturbances(disturbance) or None
+        for flag, used in (("--video", video), ("--view", view), ("--plan-out", plan_out)):
+            if used:
+                raise ConfigError(flag, "not available with --disturbance yet")
     try:
-        result = run_cli_trial(
-            robot,
-            course_seed,
-            gait,
-            condition,
-            strides=strides,
-            video=video,
-            view=view,
-            plot=plot,
-            wall_budget_s=wall_budget,
-            live=not (as_json or quiet) and sys.stderr.isatty(),
-            series=series,
-            plan_out=plan_out,
-        )
+        if disturbed is not None:
+            result = _disturbed_trial(
+                robot,
+                course_seed,
+                gait,
+                condition,
+                strides,
+                disturbed,
+                study_seed,
+                wall_budget,
+                plot,
+                series,
+            )
+        else:
+            result = run_cli_trial(
+                robot,
+                course_seed,
+                gait,
+                condition,
+                strides=strides,
+                video=video,
+                view=view,
+                plot=plot,
+                wall_budget_s=wall_budget,
+                live=not (as_json or quiet) and sys.stderr.isatty(),
+                series=series,
+                plan_out=plan_out,
+            )
     except KinematicsError as error:  # no start stance: name what the user set
         culprit = next((k for k in ("base_height_m", "stance_length_m") if k in changes), None)
         where = f"gait.{culprit}" if culprit else "--robot"
@@ -457,6 +495,43 @@ def trial(
         click.echo(json.dumps(result.to_dict()))
     else:
         click.echo(result.summary())
+
+
+def _disturbed_trial(
+    robot: Any,
+    course_seed: int,
+    gait: Any,
+    condition: str,
+    strides: int | None,
+    disturbance: Any,
+    study_seed: int,
+    wall_budget: float | None,
+    plot: Path | None,
+    series: Path | None,
+) -> Any:
+    """``trial --disturbance``: the API's trial with W_others (no video, viewer or plan
+    export yet: execution/session.py does not pass a disturbance on)."""
+    from microgait import api
+
+    runner = api.runner_for(
+        robot,
+        course_seed,
+        gait,
+        condition,
+        strides=strides,
+        record=bool(plot or series),
+        disturbance=disturbance,
+        study_seed=study_seed,
+    )
+    runner.options.wall_time_budget_s = wall_budget
+    result = runner.run()
+    if plot is not None:
+        from microgait.metrics.plots import plot_trial
+
+        plot_trial(runner, result, plot)
+    if series is not None:
+        runner.series.save(series)
+    return result
 
 
 @main.command()

@@ -80,6 +80,9 @@ class TrialResult:
             units in :data:`UNITS`).
         modifications: the plan modification module's changes, one dict per change.
         series: the recorded time series (None unless the trial recorded one).
+        disturbances: every disturbance applied (W_others, docs/disturbances.md): one
+            dict per wrench, pose error or payload, with its time, body, wrench and kind;
+            None for a trial without disturbances (``to_dict`` then leaves it out).
     """
 
     robot: str
@@ -103,6 +106,7 @@ class TrialResult:
     versions: dict[str, str] = field(default_factory=versions)
     outcome: str = Outcome.TRAVERSED.value
     series: TrialSeries | None = field(default=None, repr=False, compare=False)
+    disturbances: list[dict[str, Any]] | None = None
 
     @property
     def units(self) -> dict[str, str]:
@@ -142,7 +146,7 @@ class TrialResult:
                 return None
             return value
 
-        return {
+        out = {
             "robot": self.robot,
             "condition": self.condition,
             "course_seed": self.course_seed,
@@ -164,3 +168,6 @@ class TrialResult:
             "versions": self.versions,
             "metrics": {k: clean(v) for k, v in self.metrics.items()},
         }
+        if self.disturbances is not None:
+            out["disturbances"] = list(self.disturbances)
+        return out

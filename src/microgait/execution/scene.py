@@ -10,6 +10,7 @@ elliptic cones, impratio 10, Newton, auto-reset disabled).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
@@ -17,7 +18,7 @@ from scipy.spatial.transform import Rotation
 
 from microgait.courses.anchors import Anchor, Course
 from microgait.errors import KinematicsError
-from microgait.kinematics.ik import LimbIK
+from microgait.kinematics import limb_ik
 from microgait.planning.stride_goal import base_pose_from_contacts, grasp_frame
 from microgait.robots.mjcf import (
     RAIL_CONAFFINITY,
@@ -27,6 +28,9 @@ from microgait.robots.mjcf import (
     set_physics_options,
 )
 from microgait.robots.spec import RobotSpec
+
+if TYPE_CHECKING:
+    from microgait.disturbances.spec import PayloadSpec
 
 #: Default nominal base height above the contact plane [m] (the paper's baseline).
 DEFAULT_BASE_HEIGHT_M = 0.8
@@ -136,7 +140,7 @@ def initial_configuration(
         rot_world = grasp_frame(
             grasp_yaw, anchor, hip, base_rot[:, 0], np.radians(robot.gripper.jaw_yaw_deg)
         )
-        ik = LimbIK(limb)
+        ik = limb_ik(limb)
         result = ik.solve(base_rot.T @ (target - base_pos), base_rot.T @ rot_world)
         if not result.ok:
             raise KinematicsError(
@@ -175,12 +179,18 @@ def build_scene(
     stance_length_m: float = DEFAULT_STANCE_LENGTH_M,
     grasp_yaw: str = "anchor",
     limb_collisions: bool = True,
+    payload: PayloadSpec | None = None,
 ) -> Scene:
-    """Robot + course in one MjSpec, compiled, with a ``home`` keyframe at the start stance."""
+    """Robot + course in one MjSpec, compiled, with a ``home`` keyframe at the start stance
+    (and a ``payload`` welded to the base: :func:`microgait.disturbances.application.add_payload`)."""
     spec = mujoco.MjSpec()
     spec.modelname = f"{robot.name}_course{course.seed}"
     set_physics_options(spec)
     add_robot(spec, robot, limb_collisions)
+    if payload is not None:
+        from microgait.disturbances.application import add_payload
+
+        add_payload(spec, payload)
     add_course(spec, course)
     _add_environment(spec)
     base_pos, base_quat, q_limbs, stance = initial_configuration(

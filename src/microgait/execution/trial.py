@@ -20,7 +20,7 @@ import logging
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import mujoco
 import numpy as np
@@ -53,6 +53,10 @@ from microgait.planning.stride import (
     StridePlanner,
 )
 from microgait.robots.spec import RobotSpec
+
+if TYPE_CHECKING:
+    from microgait.disturbances import Disturbances
+    from microgait.disturbances.application import DisturbanceRun
 
 __all__ = [
     "CHUNK_STEPS",
@@ -125,6 +129,9 @@ class TrialOptions:
             replay benchmark; None: nothing is logged).
         compiled_loop: run the 1 kHz loop compiled (numba) where it loads; False: the
             Python loop.
+        disturbance: the disturbances W_others to apply (docs/disturbances.md; None:
+            none, and the trial is bitwise the undisturbed one).
+        study_seed: with the course seed, the root of the disturbances' random streams.
     """
 
     wall_time_budget_s: float | None = None
@@ -137,6 +144,8 @@ class TrialOptions:
     record_every: int = 0
     ctrl_log: list | None = None
     compiled_loop: bool = True
+    disturbance: Disturbances | None = None
+    study_seed: int = 0
 
 
 class TrialRunner:
@@ -170,6 +179,7 @@ class TrialRunner:
             gait.stance_length_m,
             gait.grasp_yaw,
             gait.limb_collisions,
+            self.options.disturbance.payload if self.options.disturbance else None,
         )
         self.model = self.scene.model
         self.data = self.scene.new_data()
@@ -197,9 +207,9 @@ class TrialRunner:
         self._series = SeriesBuilder(self.limb_names)
         self._built_series: TrialSeries | None = None
         self.x_start = float(self.data.qpos[0])
-        self.correction = np.zeros(6 * len(robot.limbs))
+        self.correction = np.zeros(robot.n_joints)
         self.feedback = SwingFeedback(self.limb_names, self.planner.iks, self.dt, self.correction)
-        self._q_cmd = np.zeros(6 * len(robot.limbs))
+        self._q_cmd = np.zeros(robot.n_joints)
         self._sim_budget = self.options.sim_time_budget_s
         # where the trial stands: None until it ends; then its reason (None: no failure)
         self._ended = False
@@ -208,6 +218,9 @@ class TrialRunner:
         self._traversal_time: float | None = None
         self._wall0: float | None = None
         self._stance: StanceState | None = None
+        self.disturbance: DisturbanceRun | None = None
+        if self.options.disturbance:
+            self._start_disturbances(self.options.disturbance)
         # the compiled 1 kHz loop where it loads (bitwise the same as the Python loop)
         self._loop = (
             StepLoop(
@@ -220,6 +233,32 @@ class TrialRunner:
             if self.options.compiled_loop and kernel.available()
             else None
         )
+
+    def _start_disturbances(self, disturbances: Disturbances) -> None:
+        """Set up W_others: the metrics count a payload's mass (the momentum is measured
+        with the payload), the monitor only when it is known; the first wrenches act
+        from the first step."""
+        from microgait.disturbances.application import DisturbanceRun
+
+        payload = disturbances.payload
+        if payload is not None:
+            mass = self.robot.total_mass_kg + payload.mass_kg
+            self.metrics = MetricAccumulator(self.dt, mass)
+            if payload.known:
+                self.recorder.mass = mass
+        self.disturbance = DisturbanceRun(
+            disturbances, self.model, self.data, self.options.study_seed, self.course_seed
+        )
+        self.disturbance.update()
+
+    def _base_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """The base pose (world) the swing feedback and the rebase use: the measured one,
+        with the estimate's error where a ``noise`` disturbance is on."""
+        idx, data = self.index, self.data
+        position, rotation = data.xpos[idx.base_body], data.xmat[idx.base_body].reshape(3, 3)
+        if self.disturbance is not None:
+            return self.disturbance.base_pose(position, rotation)
+        return position, rotation
 
     # -- state -------------------------------------------------------------------------
     @property
@@ -348,6 +387,8 @@ class TrialRunner:
     ) -> None:
         self._ended = True
         self._reason, self._detail = reason, detail
+        if self.disturbance is not None:
+            self.disturbance.close()
         self._traversal_time = traversal_time
 
     def result(self) -> TrialResult:
@@ -382,6 +423,7 @@ class TrialRunner:
             nominal_failure=self.nominal_failure,
             outcome=outcome.value,
             series=self.series if self.options.record_every else None,
+            disturbances=None if self.disturbance is None else list(self.disturbance.log),
         )
 
     # -- one stride --------------------------------------------------------------------
@@ -447,12 +489,7 @@ class TrialRunner:
                     next_event = events[ev].step if ev < len(events) else n_steps
                 if s == next_feedback:
                     self.feedback.update(
-                        q_des,
-                        s,
-                        feedback_calls[s],
-                        data.xpos[idx.base_body],
-                        data.xmat[idx.base_body].reshape(3, 3),
-                        self._touching(),
+                        q_des, s, feedback_calls[s], *self._base_pose(), self._touching()
                     )
                     fb += 1
                     next_feedback = feedback_steps[fb] if fb < len(feedback_steps) else n_steps
@@ -499,6 +536,8 @@ class TrialRunner:
         """Monitors and bookkeeping for the steps recorded since the last chunk."""
         data, opts = self.data, self.options
         rec = self.recorder
+        if self.disturbance is not None:
+            self.disturbance.update()
         lo = rec.take_unchecked(n_done)
         # divergence: MuJoCo's auto-reset is disabled; a bad state ends the trial
         if not np.isfinite(data.qacc).all():
@@ -604,8 +643,7 @@ class TrialRunner:
                 self.planner.iks,
                 contacts,
                 self.grippers.stance,
-                data.xpos[idx.base_body],
-                data.xmat[idx.base_body].reshape(3, 3),
+                *self._base_pose(),
                 q_des,
                 qd_des,
                 qdd_des,
@@ -639,6 +677,11 @@ class TrialRunner:
             data.subtree_com[idx.base_body],
             wrench_world,
             exact=bool(self.options.record_every),
+            others=None
+            if self.disturbance is None
+            else self.disturbance.others(
+                data.subtree_com[idx.base_body], self.recorder.monitor_window * self.dt
+            ),
         )
         if residual is not None:
             raise _TrialEnd(
@@ -665,6 +708,7 @@ def run_trial_job(job: dict[str, Any]) -> dict[str, Any]:
     The job carries the robot spec as data, the gait parameters, the course seed and the
     budgets; the result is ``TrialResult.to_dict()``.
     """
+    from microgait.disturbances import parse_disturbances
     from microgait.planning.gait import gait_from_dict
     from microgait.robots.spec import robot_from_dict
 
@@ -675,6 +719,8 @@ def run_trial_job(job: dict[str, Any]) -> dict[str, Any]:
         sim_time_budget_s=job.get("sim_time_budget_s"),
         max_strides=job.get("max_strides"),
         traversal_m=float(job.get("traversal_m", TRAVERSAL_M)),
+        disturbance=parse_disturbances(job["disturbance"]) if job.get("disturbance") else None,
+        study_seed=int(job.get("study_seed", 0)),
     )
     result = run_trial(
         robot, int(job["course_seed"]), gait, job.get("condition", "custom"), options

@@ -89,6 +89,7 @@ class WrenchCheck:
         com: np.ndarray,
         wrench_world: np.ndarray,
         exact: bool,
+        others: np.ndarray | None = None,
     ) -> float | None:
         """Check one chunk; returns the residual [N] when the stance cannot supply the
         wrench (the trial ends as ``wrench_infeasible``), else None.
@@ -103,7 +104,12 @@ class WrenchCheck:
                 is skipped where a bound proves it would change nothing: no new minimum,
                 no failure, not outside the set (a 1e-6 N slack covers the rounding of the
                 bound).
+            others: the estimated W_others of known disturbances (world, torque about
+                ``com``; None: none known), added to the motion wrench: Eq. (1) checks
+                ``W_motion + W_others`` (:mod:`microgait.disturbances.application`).
         """
+        if others is not None:
+            wrench_world = wrench_world + others
         monitor = self.monitor
         if not exact:
             bound = monitor.lower_bound(key, com, wrench_world) - 1e-6

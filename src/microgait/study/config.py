@@ -18,6 +18,11 @@ A study file has two sections (every other key is rejected)::
 Each condition's table lists changes from the ``baseline`` condition (which itself lists
 changes from the :class:`~microgait.planning.gait.GaitParams` defaults). Without a
 ``[conditions]`` section the study runs the paper's eight conditions (``CONDITIONS``).
+
+Disturbances (W_others, docs/disturbances.md): a top-level ``[disturbance]`` table (or
+``[[disturbance]]`` array) applies to every condition; a condition's own
+``[conditions.<name>.disturbance]`` replaces it (the baseline's is inherited like its
+gait changes; ``disturbance = []`` in a condition means none).
 """
 
 from __future__ import annotations
@@ -35,6 +40,7 @@ from pydantic import BaseModel, ConfigDict, Field, Strict, StrictInt, Validation
 
 from microgait.constants import TRAVERSAL_M
 from microgait.courses.handrails import MAX_SEED
+from microgait.disturbances import Disturbances, parse_disturbances
 from microgait.errors import ConfigError
 from microgait.planning.gait import CONDITIONS, GaitParams, gait_from_dict
 from microgait.robots.builtin import BUILTIN_ROBOTS, load_robot
@@ -71,15 +77,22 @@ MAX_STUDY_NAME_CHARS = 200
 
 _CONDITION_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]*")  # fullmatch: no trailing newline
 _COURSE_RANGE = re.compile(r"\s*([0-9]+)\s*:\s*([0-9]+)\s*")  # fullmatch, ASCII digits
-_SECTIONS = ("study", "conditions")
+_SECTIONS = ("study", "conditions", "disturbance")
+#: The key of a condition's disturbance table (not a gait parameter).
+DISTURBANCE_KEY = "disturbance"
 
 
 @dataclass(frozen=True)
 class Condition:
-    """A named gait condition and its full parameters."""
+    """A named gait condition, its full parameters and its disturbances (None: none)."""
 
     name: str
     params: GaitParams
+    disturbance: Disturbances | None = None
+
+    def disturbance_list(self) -> list[dict[str, Any]]:
+        """The disturbances in plain form ([] for none)."""
+        return self.disturbance.to_list() if self.disturbance else []
 
 
 @dataclass(frozen=True)
@@ -126,17 +139,22 @@ class StudyDefinition:
         """Each condition's parameters as changes from the baseline (the file's form).
 
         The baseline is written as changes from the GaitParams defaults; without a baseline
-        condition every condition is written that way. Reloading gives the same study.
+        condition every condition is written that way. Reloading gives the same study. A
+        disturbance is written (a list, ``[]`` for none) where it differs from the
+        baseline's (the baseline's where it has one).
         """
         defaults = GaitParams().to_dict()
-        reference = (
-            self.condition(BASELINE).params.to_dict() if BASELINE in self._names else defaults
-        )
+        base = self.condition(BASELINE) if BASELINE in self._names else None
+        reference = base.params.to_dict() if base is not None else defaults
+        ref_disturbance = base.disturbance_list() if base is not None else []
         out: dict[str, dict[str, Any]] = {}
         for c in self.conditions:
             ref = defaults if c.name == BASELINE else reference
             params = c.params.to_dict()
             out[c.name] = {k: v for k, v in params.items() if v != ref[k]}
+            mine = c.disturbance_list()
+            if mine != ([] if c.name == BASELINE else ref_disturbance):
+                out[c.name][DISTURBANCE_KEY] = mine
         return out
 
     def to_dict(self) -> dict[str, Any]:
@@ -164,7 +182,15 @@ class StudyDefinition:
         lines += [f"{key} = {_toml_value(value)}" for key, value in data["study"].items()]
         for name, changes in data["conditions"].items():
             lines += ["", f"[conditions.{name}]"]
-            lines += [f"{key} = {_toml_value(value)}" for key, value in changes.items()]
+            tables = changes.get(DISTURBANCE_KEY)
+            lines += [
+                f"{key} = {_toml_value(value)}"
+                for key, value in changes.items()
+                if key != DISTURBANCE_KEY or not tables
+            ]
+            for table in tables or []:
+                lines += ["", f"[[conditions.{name}.{DISTURBANCE_KEY}]]"]
+                lines += [f"{k} = {_toml_value(v)}" for k, v in table.items() if v is not None]
         return "\n".join(lines) + "\n"
 
 
@@ -252,7 +278,12 @@ def study_from_dict(data: Mapping[str, Any], base_dir: Path | None = None) -> St
         raise _section_error(error) from None
     courses = _parse_courses(section.courses, "study.courses")
     robots = _resolve_robots(section.robots, "study.robots", base_dir)
-    conditions = _parse_conditions(data.get("conditions"))
+    default_disturbance = (
+        parse_disturbances(data[DISTURBANCE_KEY], DISTURBANCE_KEY)
+        if DISTURBANCE_KEY in data
+        else None
+    )
+    conditions = _parse_conditions(data.get("conditions"), default_disturbance or None)
     raw_conditions = data.get("conditions")
     tables = raw_conditions if isinstance(raw_conditions, Mapping) else CONDITIONS
     _check_reach(robots, conditions, tables, "study.robots")
@@ -424,7 +455,21 @@ def _check_reach(
                 )
 
 
-def _parse_conditions(raw: Any) -> tuple[Condition, ...]:
+def _condition_disturbance(
+    name: str, changes: Mapping[str, Any], inherited: Disturbances | None
+) -> tuple[dict[str, Any], Disturbances | None]:
+    """A condition's gait changes without its disturbance table, and its disturbances
+    (its own, else ``inherited``; an empty one is None)."""
+    changes = dict(changes)
+    if DISTURBANCE_KEY not in changes:
+        return changes, inherited
+    own = parse_disturbances(changes.pop(DISTURBANCE_KEY), f"conditions.{name}.{DISTURBANCE_KEY}")
+    return changes, own if own else None
+
+
+def _parse_conditions(
+    raw: Any, default_disturbance: Disturbances | None = None
+) -> tuple[Condition, ...]:
     if raw is None:
         tables: Mapping[str, Any] = CONDITIONS
     elif not isinstance(raw, Mapping):
@@ -444,23 +489,29 @@ def _parse_conditions(raw: Any) -> tuple[Condition, ...]:
             )
         if not isinstance(changes, Mapping):
             raise ConfigError(f"conditions.{name}", "must be a table of gait parameter changes")
-    base_changes = dict(tables.get(BASELINE, {}))
+    base_changes, base_disturbance = _condition_disturbance(
+        BASELINE, tables.get(BASELINE, {}), default_disturbance
+    )
     baseline = gait_from_dict(base_changes, f"conditions.{BASELINE}")
     out: list[Condition] = []
     seen: dict[str, str] = {}
-    for name, changes in tables.items():
+    for name, raw_changes in tables.items():
         if name == BASELINE:
-            params = baseline
+            params, disturbance = baseline, base_disturbance
         else:
-            params = gait_from_dict({**base_changes, **dict(changes)}, f"conditions.{name}")
-        fingerprint = json.dumps(params.to_dict(), sort_keys=True)
+            changes, disturbance = _condition_disturbance(name, raw_changes, base_disturbance)
+            params = gait_from_dict({**base_changes, **changes}, f"conditions.{name}")
+        disturbances = disturbance.to_list() if disturbance else []
+        fingerprint = json.dumps([params.to_dict(), disturbances], sort_keys=True)
         if fingerprint in seen:
+            also = " and disturbances" if disturbances else ""
             raise ConfigError(
                 f"conditions.{name}",
-                f"same gait parameters as conditions.{seen[fingerprint]} (conditions must differ)",
+                f"same gait parameters{also} as conditions.{seen[fingerprint]} "
+                "(conditions must differ)",
             )
         seen[fingerprint] = name
-        out.append(Condition(name=name, params=params))
+        out.append(Condition(name=name, params=params, disturbance=disturbance))
     return tuple(out)
 
 

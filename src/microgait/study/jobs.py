@@ -5,6 +5,10 @@ A job is a plain JSON-serialisable dict (it crosses process boundaries)::
     {"robot_name": "ypp", "robot": RobotSpec.to_dict(), "condition": "baseline",
      "params": GaitParams.to_dict(), "course_seed": 7, "study_seed": 0,
      "wall_time_budget_s": 600.0, "sim_time_budget_s": 400.0}
+
+A condition with disturbances adds ``"disturbance": [{...}, ...]`` (the plain specs);
+the trial draws them from ``SeedSequence([study_seed, course_seed, ...])``
+(``microgait.disturbances.sampling``), which is what gives the study seed its effect.
 """
 
 from __future__ import annotations
@@ -40,6 +44,9 @@ def expand_jobs(study: StudyDefinition) -> list[Job]:
         robot = spec.to_dict()
         for condition in study.conditions:
             params = condition.params.to_dict()
+            extra = (
+                {"disturbance": condition.disturbance.to_list()} if condition.disturbance else {}
+            )
             for course_seed in study.courses:
                 jobs.append(
                     {
@@ -52,6 +59,7 @@ def expand_jobs(study: StudyDefinition) -> list[Job]:
                         "wall_time_budget_s": study.wall_time_budget_s,
                         "sim_time_budget_s": study.sim_time_budget_s,
                         "traversal_m": study.traversal_m,
+                        **extra,
                     }
                 )
     return jobs
@@ -85,7 +93,8 @@ def trial_key(job: Mapping[str, Any], versions: Mapping[str, str]) -> str:
     The key covers the robot spec, the gait parameters, the course and study seeds, the
     simulated-time budget and the versions of microgait, mujoco and numpy. It leaves out
     the condition and robot *labels* (renaming re-runs nothing) and the wall-clock budget
-    (a resource limit of the machine, not a parameter of the trial).
+    (a resource limit of the machine, not a parameter of the trial). A job's disturbances
+    enter the key when it has any (an undisturbed trial keeps the key it always had).
     """
     payload = {
         "robot": job["robot"],
@@ -96,6 +105,8 @@ def trial_key(job: Mapping[str, Any], versions: Mapping[str, str]) -> str:
         "traversal_m": float(job.get("traversal_m", TRAVERSAL_M)),
         "versions": {name: versions[name] for name in KEY_PACKAGES},
     }
+    if job.get("disturbance"):
+        payload["disturbance"] = job["disturbance"]
     return hashlib.sha256(canonical_json(payload).encode("ascii")).hexdigest()
 
 
