@@ -24,7 +24,7 @@ from microgait.execution.grippers import Event, GripperEvent
 from microgait.planning.swing import APPROACH, GRASP
 
 if TYPE_CHECKING:
-    from microgait.kinematics.ik import LimbIK
+    from microgait.kinematics import LimbSolver
     from microgait.planning.stride import LimbContact, StridePlan
 
 #: Rate of the swing limbs' world-frame feedback in the transit [steps].
@@ -39,6 +39,16 @@ GRASP_SEARCH_M = 0.015
 REGRASP_BLEND_S = 0.2
 #: Shortest time over which a measured base offset is blended back to the plan [s].
 REBASE_MIN_S = 0.5
+
+
+def _joint_columns(iks: dict[str, LimbSolver], limb_names: Sequence[str]) -> list[slice]:
+    """Per limb (in ``limb_names`` order), its columns of a whole-body joint vector."""
+    out, start = [], 0
+    for name in limb_names:
+        count = iks[name].kin.n_joints
+        out.append(slice(start, start + count))
+        start += count
+    return out
 
 
 def _quintic_fade(x: np.ndarray) -> np.ndarray:
@@ -62,17 +72,23 @@ class SwingFeedback:
         limb_names: the robot's limbs in spec order.
         iks: per limb, its IK solver.
         dt: the simulation step [s].
-        correction: (n_limbs * 6,) the joint-command correction [rad], updated in place
+        correction: (n_joints,) the joint-command correction [rad], updated in place
             (the compiled loop holds a view of it).
     """
 
     def __init__(
-        self, limb_names: Sequence[str], iks: dict[str, LimbIK], dt: float, correction: np.ndarray
+        self,
+        limb_names: Sequence[str],
+        iks: dict[str, LimbSolver],
+        dt: float,
+        correction: np.ndarray,
     ) -> None:
         self.limb_names = limb_names
         self.iks = iks
         self.dt = dt
         self.correction = correction
+        #: per limb, its columns of a whole-body joint vector
+        self.columns = _joint_columns(iks, limb_names)
         self._samples: dict[int, tuple[np.ndarray, ...]] = {}
         self._plan: StridePlan | None = None
 
@@ -130,7 +146,7 @@ class SwingFeedback:
                 st = self._plan.swings[name].stage_times
                 depth = GRASP_SEARCH_M * min(1.0, (local_t - st[4]) / max(st[5] - st[4], 1e-9))
                 target = target - rotation[:, 2] * depth
-            cols = slice(6 * k, 6 * k + 6)
+            cols = self.columns[k]
             q_plan = q_des[s, cols]
             q = self.iks[name].solve_one(
                 base_rotation.T @ (target - base_position),
@@ -143,7 +159,7 @@ class SwingFeedback:
 
     def bake_in(self, q_des: np.ndarray, s: int, limb: int) -> None:
         """A limb that re-grasped keeps its correction in its targets from step ``s`` on."""
-        cols = slice(6 * limb, 6 * limb + 6)
+        cols = self.columns[limb]
         q_des[s:, cols] += self.correction[cols]
         self.correction[cols] = 0.0
 
@@ -151,7 +167,7 @@ class SwingFeedback:
 def rebase(
     plan: StridePlan,
     limb_names: Sequence[str],
-    iks: dict[str, LimbIK],
+    iks: dict[str, LimbSolver],
     contacts: dict[str, LimbContact],
     stance: np.ndarray,
     base_position: np.ndarray,
@@ -182,7 +198,7 @@ def rebase(
         contacts: per limb, its grasp as measured.
         stance: (n_limbs,) bool, the limbs holding now.
         base_position, base_rotation: the measured base pose (world).
-        q_des, qd_des, qdd_des: (n_steps, n_limbs * 6) the stride's joint targets and
+        q_des, qd_des, qdd_des: (n_steps, n_joints) the stride's joint targets and
             their derivatives, rewritten from step ``s`` on.
         s: the step of the re-grasp.
         dt: the simulation step [s].
@@ -201,6 +217,7 @@ def rebase(
     wb = _quintic_fade(xb)
     wbd = -(30 * xb**2 - 60 * xb**3 + 30 * xb**4) / REGRASP_BLEND_S
     wbdd = -(60 * xb - 180 * xb**2 + 120 * xb**3) / REGRASP_BLEND_S**2
+    columns = _joint_columns(iks, limb_names)
     for k, name in enumerate(limb_names):
         if not stance[k]:
             continue
@@ -222,14 +239,14 @@ def rebase(
         p_b = planned_g.positions + w[:, None] * p_err
         R_b = Rotation.from_rotvec(w[:, None] * rot_err).as_matrix() @ planned_g.rotations
         contact = contacts[name]
-        cols = slice(6 * k, 6 * k + 6)
+        cols = columns[k]
         P = np.einsum("nji,nj->ni", R_b, contact.position - p_b)
         R = np.einsum("nji,jk->nik", R_b, contact.rotation)
         q_grid, ok, _ = iks[name].solve_many(P, R, q_des[s, cols])
         if not ok.all():
             continue
         last = s + n_h - 1
-        end_velocity = np.zeros(6)
+        end_velocity = np.zeros(cols.stop - cols.start)
         if horizon < grid[-1]:  # join the plan at the swing start: same target and speed
             q_grid[-1] = q_des[last, cols]
             end_velocity = qd_des[last, cols]

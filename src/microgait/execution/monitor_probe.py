@@ -28,11 +28,11 @@ import mujoco
 import numpy as np
 
 from microgait.control.computed_torque import ComputedTorqueController, ControlGains
-from microgait.control.ik import LimbIK
 from microgait.courses import generate_course
 from microgait.errors import ConfigError
 from microgait.execution.monitor import MonitorSettings, stance_wrench_set
 from microgait.execution.scene import build_scene
+from microgait.kinematics import limb_ik
 from microgait.planning.gait import GaitParams
 from microgait.robots.spec import RobotSpec
 from microgait.wrench.compliant_set import (
@@ -170,11 +170,10 @@ def run_probe(
         normal = scene.start_anchors[limb.name].normal
         target = data.site_xpos[site] + RETRACT_M * normal
         rot = data.site_xmat[site].reshape(3, 3)
-        q = LimbIK(limb).solve_one(
-            base_R.T @ (target - base_p), base_R.T @ rot, q0[6 * k : 6 * k + 6]
-        )
+        cols = robot.joint_slices()[k]
+        q = limb_ik(limb).solve_one(base_R.T @ (target - base_p), base_R.T @ rot, q0[cols])
         if q is not None:
-            q1[6 * k : 6 * k + 6] = q
+            q1[cols] = q
     dt = float(model.opt.timestep)
     zeros = np.zeros_like(q0)
     n_retract = int(round(RETRACT_S / dt))

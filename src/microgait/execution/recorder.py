@@ -38,7 +38,9 @@ class StrideRecorder:
         self._keep = max(self.window, self.monitor_window)
         self.n_sens = model.nsensordata
         self.n_limbs = len(robot.limbs)
-        self.n_joints = 6 * self.n_limbs
+        self.n_joints = robot.n_joints
+        #: per limb, the column of its first joint
+        self.first_joint = [cols.start for cols in robot.joint_slices()]
         self.hips = np.array([l.mount_position_m for l in robot.limbs])
         self.mounts = np.array([l.rotation_limb_to_base() for l in robot.limbs])
         self.axis1 = np.array([AXIS_VECTORS[l.joints[0].axis] for l in robot.limbs])
@@ -111,7 +113,9 @@ class StrideRecorder:
         out[rows] = 0.0
         for k in np.flatnonzero(free.any(axis=0)):
             m = free[:, k]
-            R = self.mounts[k] @ axis_rotations(self.axis1[k], self.q[lo:hi][m, 6 * k])
+            R = self.mounts[k] @ axis_rotations(
+                self.axis1[k], self.q[lo:hi][m, self.first_joint[k]]
+            )
             f = np.einsum(
                 "nij,nj->ni",
                 R,

@@ -1,11 +1,17 @@
-"""Forward kinematics and Jacobians of the limbs (closed form, numpy).
+"""Forward kinematics and Jacobians of the limbs (closed form, numpy), any joint count.
 
 Frames: the limb frame is the base frame rotated by ``mount_yaw_deg`` about base z
 and translated to the hip. In the zero configuration every link points along the
 limb frame's -z; joint i rotates about its named axis in the frame carried by the
-previous joints. The tool (gripper) frame is the frame after joint 6 placed at the
-end-effector centre: its +z axis points back along link 3, so at a grasp it equals
-the contact normal (pointing from the rail toward the robot).
+previous joints, and a link carried by joint i runs along that frame's -z to joint
+i + 1 (or, for the last link, to the end-effector centre). The tool (gripper) frame is
+the frame after the last joint placed at the end-effector centre: its +z axis points
+back along the last link, so at a grasp it equals the contact normal (pointing from the
+rail toward the robot).
+
+A limb's task (:func:`task_jacobian`): the full 6D pose for 6 or more joints; for 5 and
+4 joints the gripper centre and the tilt of the tool z-axis (the rows of the angular
+velocity along the tool's x and y axes), the turn about the normal left free.
 """
 
 from __future__ import annotations
@@ -15,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from microgait.kinematics.rotation import axis_rotation, axis_rotations, rotations_from, skew
-from microgait.robots.spec import AXIS_VECTORS, LimbSpec, RobotSpec
+from microgait.robots.spec import AXIS_VECTORS, CLASSIC_LINK_JOINTS, LimbSpec, RobotSpec
 
 _DOWN = np.array([0.0, 0.0, -1.0])
 
@@ -25,10 +31,12 @@ class LimbFrames:
     """Joint origins and axes of one limb at a configuration, in the base frame.
 
     Attributes:
-        origins: (6, 3) point on each joint axis [m].
-        axes: (6, 3) unit joint axes.
-        knee: (3,) knee point [m]. wrist: (3,) wrist centre [m].
+        origins: (n_joints, 3) point on each joint axis [m].
+        axes: (n_joints, 3) unit joint axes.
+        knee: (3,) end of the first link [m] (the knee). wrist: (3,) start of the last
+            link [m] (the wrist centre of a spherical wrist).
         ee_position: (3,) end-effector centre [m]. ee_rotation: (3, 3) tool frame.
+        points: (n_links + 1, 3) the chain points: the hip and every link's end [m].
     """
 
     origins: np.ndarray
@@ -37,40 +45,48 @@ class LimbFrames:
     wrist: np.ndarray
     ee_position: np.ndarray
     ee_rotation: np.ndarray
+    points: np.ndarray
 
 
 class LimbKinematics:
-    """Closed-form FK and geometric Jacobian of a :class:`LimbSpec` limb."""
+    """Closed-form FK and geometric Jacobian of a :class:`LimbSpec` limb (any layout)."""
 
     def __init__(self, limb: LimbSpec) -> None:
         self.limb = limb
+        self.n_joints = len(limb.joints)
         self.axes_local = np.array([AXIS_VECTORS[j.axis] for j in limb.joints])
         self.lengths = np.array(limb.link_lengths_m)
         self.hip = np.array(limb.mount_position_m)
         self.rotation_mount = limb.rotation_limb_to_base()
         self.lower = np.radians([j.range_deg[0] for j in limb.joints])
         self.upper = np.radians([j.range_deg[1] for j in limb.joints])
+        #: per 0-based joint index, the length of the link it carries [m] (last one: the
+        #: tool link to the end-effector)
+        self.link_after = {c - 1: self.lengths[i] for i, c in enumerate(limb.link_carriers)}
+        #: independent gripper motions the limb's task asks for: 6, or its joint count
+        self.task_rank = min(6, self.n_joints)
 
     def frames(self, q: np.ndarray) -> LimbFrames:
-        """All joint frames at configuration ``q`` (6,) [rad], in the base frame."""
-        L1, L2, L3 = self.lengths
+        """All joint frames at configuration ``q`` (n_joints,) [rad], in the base frame."""
+        n = self.n_joints
         R = self.rotation_mount.copy()
-        axes = np.empty((6, 3))
-        origins = np.empty((6, 3))
+        axes = np.empty((n, 3))
+        origins = np.empty((n, 3))
         point = self.hip.copy()
-        knee = wrist = point
-        for i in range(6):
+        points = [point]
+        for i in range(n - 1):
             axes[i] = R @ self.axes_local[i]
             origins[i] = point
             R = R @ axis_rotation(self.axes_local[i], q[i])
-            if i == 1:
-                knee = point + R @ (_DOWN * L1)
-                point = knee
-            elif i == 2:
-                wrist = point + R @ (_DOWN * L2)
-                point = wrist
-        ee = wrist + R @ (_DOWN * L3)
-        return LimbFrames(origins, axes, knee, wrist, ee, R)
+            if i in self.link_after:
+                point = point + R @ (_DOWN * self.link_after[i])
+                points.append(point)
+        axes[n - 1] = R @ self.axes_local[n - 1]
+        origins[n - 1] = point
+        R = R @ axis_rotation(self.axes_local[n - 1], q[n - 1])
+        ee = point + R @ (_DOWN * self.link_after[n - 1])
+        points.append(ee)
+        return LimbFrames(origins, axes, points[1], points[-2], ee, R, np.array(points))
 
     def forward(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """End-effector centre (3,) [m] and tool rotation (3, 3) in the base frame."""
@@ -78,81 +94,129 @@ class LimbKinematics:
         return f.ee_position, f.ee_rotation
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
-        """(6, 6) geometric Jacobian [linear; angular] of the end-effector centre."""
+        """(6, n_joints) geometric Jacobian [linear; angular] of the end-effector centre."""
         f = self.frames(q)
-        J = np.empty((6, 6))
+        J = np.empty((6, self.n_joints))
         J[:3] = np.cross(f.axes, f.ee_position - f.origins).T
         J[3:] = f.axes.T
         return J
 
     def conditioning(self, q: np.ndarray) -> float:
-        """Inverse condition number sigma_min / sigma_max of the scaled Jacobian.
+        """Inverse condition number sigma_min / sigma_max of the scaled task Jacobian.
 
-        Angular rows are multiplied by the limb's reach so that both halves carry
-        metres; 1 is isotropic, 0 is singular.
+        Angular rows are multiplied by the limb's length (all links) so that both halves
+        carry metres; 1 is isotropic, 0 is singular. The rows are the limb's task
+        (:func:`task_jacobian`): all six for 6+ joints.
         """
-        J = self.jacobian(q)
-        J[3:] *= self.lengths.sum()
-        s = np.linalg.svd(J, compute_uv=False)
+        s = np.linalg.svd(task_jacobian(self, q), compute_uv=False)
         return float(s[-1] / s[0])
 
     def within_limits(self, q: np.ndarray, tol: float = 1e-9) -> bool:
         return bool(np.all(q >= self.lower - tol) and np.all(q <= self.upper + tol))
 
 
-def jacobians(kin: LimbKinematics, q: np.ndarray) -> np.ndarray:
-    """(n, 6, 6) geometric Jacobians [linear; angular] of many configurations (n, 6)."""
+def task_jacobian(kin: LimbKinematics, q: np.ndarray) -> np.ndarray:
+    """The scaled Jacobian of the limb's task at ``q``: (6, n) for 6+ joints, else (5, n).
+
+    Angular rows are scaled by the limb's length. With fewer than six joints the angular
+    rows are those along the tool's x and y axes (the tilt of the tool z-axis).
+    """
+    J = kin.jacobian(q)
+    J[3:] *= kin.lengths.sum()
+    if kin.n_joints >= 6:
+        return J
+    R = kin.forward(q)[1]
+    return np.vstack([J[:3], R[:, :2].T @ J[3:]])
+
+
+def _batched(kin: LimbKinematics, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(n, 6, n_joints) Jacobians and (n, 3, 3) tool rotations of configurations (n, n_joints)."""
     n = len(q)
-    L1, L2, L3 = kin.lengths
+    nj = kin.n_joints
     R = np.broadcast_to(kin.rotation_mount, (n, 3, 3)).copy()
     point = np.broadcast_to(kin.hip, (n, 3)).copy()
-    axes = np.empty((n, 6, 3))
-    origins = np.empty((n, 6, 3))
-    for i in range(6):
+    axes = np.empty((n, nj, 3))
+    origins = np.empty((n, nj, 3))
+    for i in range(nj - 1):
         axes[:, i] = R @ kin.axes_local[i]
         origins[:, i] = point
         R = R @ axis_rotations(kin.axes_local[i], q[:, i])
-        if i == 1:
-            point = point + R[:, :, 2] * -L1
-        elif i == 2:
-            point = point + R[:, :, 2] * -L2
-    ee = point + R[:, :, 2] * -L3
-    J = np.empty((n, 6, 6))
+        if i in kin.link_after:
+            point = point + R[:, :, 2] * -kin.link_after[i]
+    axes[:, nj - 1] = R @ kin.axes_local[nj - 1]
+    origins[:, nj - 1] = point
+    R = R @ axis_rotations(kin.axes_local[nj - 1], q[:, nj - 1])
+    ee = point + R[:, :, 2] * -kin.link_after[nj - 1]
+    J = np.empty((n, 6, nj))
     J[:, :3] = np.cross(axes, ee[:, None, :] - origins).transpose(0, 2, 1)
     J[:, 3:] = axes.transpose(0, 2, 1)
-    return J
+    return J, R
+
+
+def jacobians(kin: LimbKinematics, q: np.ndarray) -> np.ndarray:
+    """(n, 6, n_joints) geometric Jacobians [linear; angular] of configurations (n, n_joints)."""
+    return _batched(kin, q)[0]
 
 
 def conditionings(kin: LimbKinematics, q: np.ndarray) -> np.ndarray:
-    """(n,) inverse condition numbers of the scaled Jacobians (see LimbKinematics)."""
-    J = jacobians(kin, q)
+    """(n,) inverse condition numbers of the scaled task Jacobians (see LimbKinematics)."""
+    J, R = _batched(kin, q)
     J[:, 3:] *= kin.lengths.sum()
+    if kin.n_joints < 6:
+        J = np.concatenate([J[:, :3], np.swapaxes(R[:, :, :2], 1, 2) @ J[:, 3:]], axis=1)
     s = np.linalg.svd(J, compute_uv=False)
-    return s[:, -1] / s[:, 0]
+    out: np.ndarray = s[:, -1] / s[:, 0]
+    return out
 
 
-#: Index of each chain point in the last-but-one axis of :func:`limb_points`.
+#: Index of each chain point of the paper's limb layout in the last-but-one axis of
+#: :func:`limb_points` (a limb with other links has its hip, each link's end, the
+#: end-effector last: ``n_links + 1`` points).
 HIP, KNEE, WRIST, EE = 0, 1, 2, 3
 
 
 class ChainPoints:
-    """Vectorized FK of the hip, knee, wrist and end-effector points of every limb."""
+    """Vectorized FK of the chain points (hip, every link's end) of every limb.
+
+    For the paper's layout these are the hip, knee, wrist and end-effector points. Limbs
+    with fewer links than the robot's longest repeat their end-effector point, so every
+    limb has ``n_points`` (:attr:`n_points`) points.
+    """
 
     def __init__(self, robot: RobotSpec) -> None:
         limbs = robot.limbs
         self.n_limbs = len(limbs)
-        self.axes = np.array([[AXIS_VECTORS[j.axis] for j in limb.joints] for limb in limbs])
+        self.n_joints = robot.n_joints
+        self.slices = robot.joint_slices()
+        self.n_points = max(len(limb.link_lengths_m) for limb in limbs) + 1
         self.hips = np.array([limb.mount_position_m for limb in limbs])
         self.mounts = np.array([limb.rotation_limb_to_base() for limb in limbs])
-        self.lengths = np.array([limb.link_lengths_m for limb in limbs])
-        # Rodrigues R = I cos + K sin + k k^T (1 - cos) with constant K and k k^T.
-        self._skew = skew(self.axes)  # (L, 6, 3, 3)
-        self._outer = self.axes[..., :, None] * self.axes[..., None, :]
+        self.classic = all(
+            len(limb.joints) == 6 and limb.link_carriers == CLASSIC_LINK_JOINTS for limb in limbs
+        )
+        self.kinematics = [LimbKinematics(limb) for limb in limbs]
+        if self.classic:
+            self.axes = np.array([[AXIS_VECTORS[j.axis] for j in limb.joints] for limb in limbs])
+            self.lengths = np.array([limb.link_lengths_m for limb in limbs])
+            # Rodrigues R = I cos + K sin + k k^T (1 - cos) with constant K and k k^T.
+            self._skew = skew(self.axes)  # (L, 6, 3, 3)
+            self._outer = self.axes[..., :, None] * self.axes[..., None, :]
 
     def __call__(self, q: np.ndarray) -> np.ndarray:
+        """Chain points (n, n_limbs, n_points, 3) of configurations ``q``: (n, n_joints),
+        or (n, n_limbs, 6) where every limb has six joints."""
         q = np.asarray(q, dtype=float)
-        if q.ndim != 3 or q.shape[1:] != (self.n_limbs, 6):
-            raise ValueError(f"joint angles must have shape (n, {self.n_limbs}, 6), got {q.shape}")
+        if q.ndim == 2 and q.shape[1] == self.n_joints:
+            if self.classic:
+                q = q.reshape(len(q), self.n_limbs, 6)
+            else:
+                return self._general(q)
+        if not self.classic or q.ndim != 3 or q.shape[1:] != (self.n_limbs, 6):
+            raise ValueError(
+                f"joint angles must have shape (n, {self.n_joints})"
+                + (f" or (n, {self.n_limbs}, 6)" if self.classic else "")
+                + f", got {q.shape}"
+            )
         R = rotations_from(np.cos(q), np.sin(q), self._skew, self._outer)  # (n, L, 6, 3, 3)
         R01 = self.mounts @ R[:, :, 0] @ R[:, :, 1]
         R012 = R01 @ R[:, :, 2]
@@ -168,9 +232,28 @@ class ChainPoints:
         ee = wrist - L[:, 2, None] * tool_z
         return np.stack([hip, knee, wrist, ee], axis=-2)
 
+    def _general(self, q: np.ndarray) -> np.ndarray:
+        """Any layout: each limb's chain rotated joint by joint, all samples at once."""
+        n = len(q)
+        out = np.empty((n, self.n_limbs, self.n_points, 3))
+        for k, (kin, cols) in enumerate(zip(self.kinematics, self.slices)):
+            qk = q[:, cols]
+            R = np.broadcast_to(kin.rotation_mount, (n, 3, 3)).copy()
+            point = np.broadcast_to(kin.hip, (n, 3)).copy()
+            out[:, k, 0] = point
+            p = 1
+            for i in range(kin.n_joints):
+                R = R @ axis_rotations(kin.axes_local[i], qk[:, i])
+                if i in kin.link_after:
+                    point = point - kin.link_after[i] * R[:, :, 2]
+                    out[:, k, p] = point
+                    p += 1
+            out[:, k, p:] = point[:, None, :]
+        return out
+
 
 def limb_points(robot: RobotSpec, q: np.ndarray) -> np.ndarray:
-    """Hip, knee, wrist centre and end-effector centre of every limb, vectorized.
+    """Hip, every link's end and the end-effector centre of every limb, vectorized.
 
     The fast path of :meth:`LimbKinematics.frames` for every limb at once, with the same
     conventions (limb frame = base frame yawed by ``mount_yaw_deg``, joints rotate about
@@ -178,11 +261,12 @@ def limb_points(robot: RobotSpec, q: np.ndarray) -> np.ndarray:
 
     Args:
         robot: the robot.
-        q: (n, n_limbs, 6) joint angles [rad], limbs in ``robot.limbs`` order.
+        q: (n, n_joints) joint angles [rad], limbs in ``robot.limbs`` order (or
+            (n, n_limbs, 6) where every limb has the paper's six joints).
 
     Returns:
-        (n, n_limbs, 4, 3) points in the base frame [m], indexed by
-        :data:`HIP`, :data:`KNEE`, :data:`WRIST`, :data:`EE`.
+        (n, n_limbs, n_points, 3) points in the base frame [m]; for the paper's layout
+        indexed by :data:`HIP`, :data:`KNEE`, :data:`WRIST`, :data:`EE`.
 
     Raises:
         ValueError: ``q`` has the wrong shape.

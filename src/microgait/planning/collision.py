@@ -43,8 +43,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from microgait.kinematics.limb import EE, HIP, KNEE, WRIST, ChainPoints
-from microgait.robots.spec import RobotSpec
+from microgait.kinematics.limb import ChainPoints
+from microgait.robots.spec import LimbSpec, RobotSpec
 
 #: Link 3 capsule radius as a fraction of ``link_radius_m`` (as in the MJCF).
 LINK3_RADIUS_FACTOR = 0.6
@@ -285,6 +285,48 @@ class Capsule:
         return self.start == self.end
 
 
+def _limb_parts(
+    robot: RobotSpec, limb: LimbSpec
+) -> list[tuple[str, int, int, float, float | None]]:
+    """(name, start point, end point, radius, base_from) of a limb's capsules, proximal
+    to distal: a ball at each joint point (the largest motor there), a capsule along each
+    link (the last one thinner), the gripper ball at the end-effector.
+
+    Chain points are the hip (0), then each link's end (the end-effector last); for the
+    paper's layout they are :data:`HIP`, :data:`KNEE`, :data:`WRIST`, :data:`EE` and the
+    parts those of the module docstring's table. Balls at other joint points are named
+    ``joint<i>`` after their first joint, links ``link<i>``.
+    """
+    motor = [MOTOR_BALL_FACTOR * j.motor_radius_m for j in limb.joints]
+    n_links = len(limb.link_lengths_m)
+    # the joints at each chain point before the end-effector (1-based)
+    groups: list[list[int]] = [[]]
+    carriers = set(limb.link_carriers)
+    for i in range(1, len(limb.joints) + 1):
+        groups[-1].append(i)
+        if i in carriers and i < len(limb.joints):
+            groups.append([])
+    names = {0: "hip", n_links - 1: "wrist"} | ({1: "knee"} if n_links == 3 else {})
+    parts: list[tuple[str, int, int, float, float | None]] = []
+    for point, group in enumerate(groups):
+        ball = max(motor[i - 1] for i in group)
+        parts.append(
+            (names.get(point, f"joint{group[0]}"), point, point, ball, None if point == 0 else 0.0)
+        )
+        last = point == n_links - 1
+        parts.append(
+            (
+                f"link{point + 1}",
+                point,
+                point + 1,
+                LINK3_RADIUS_FACTOR * limb.link_radius_m if last else limb.link_radius_m,
+                LINK1_BASE_EXEMPT_FRACTION if point == 0 else 0.0,
+            )
+        )
+    parts.append(("gripper", n_links, n_links, robot.gripper.sphere_radius_m, 0.0))
+    return parts
+
+
 def robot_capsules(robot: RobotSpec, include_motor_balls: bool = True) -> tuple[Capsule, ...]:
     """The capsule model of every limb (see the module docstring for the table).
 
@@ -299,17 +341,7 @@ def robot_capsules(robot: RobotSpec, include_motor_balls: bool = True) -> tuple[
     out: list[Capsule] = []
     for index, limb in enumerate(robot.limbs):
         r_link = limb.link_radius_m
-        motor = [MOTOR_BALL_FACTOR * j.motor_radius_m for j in limb.joints]
-        parts: list[tuple[str, int, int, float, float | None]] = [
-            ("hip", HIP, HIP, max(motor[0], motor[1]), None),
-            ("link1", HIP, KNEE, r_link, LINK1_BASE_EXEMPT_FRACTION),
-            ("knee", KNEE, KNEE, motor[2], 0.0),
-            ("link2", KNEE, WRIST, r_link, 0.0),
-            ("wrist", WRIST, WRIST, max(motor[3:]), 0.0),
-            ("link3", WRIST, EE, LINK3_RADIUS_FACTOR * r_link, 0.0),
-            ("gripper", EE, EE, robot.gripper.sphere_radius_m, 0.0),
-        ]
-        for part, start, end, radius, base_from in parts:
+        for part, start, end, radius, base_from in _limb_parts(robot, limb):
             is_motor_ball = start == end and part != "gripper"
             if is_motor_ball and (not include_motor_balls or radius <= r_link):
                 continue  # absent, or inside the link capsules that end here
@@ -365,9 +397,10 @@ class SelfCollisionChecker:
         self._fk = ChainPoints(robot)
         self._half = 0.5 * np.array(robot.base.size_m)
         caps = self.capsules
-        # Index of each capsule's segment start / end among the (n_limbs * 4) chain points.
-        start = np.array([4 * c.limb_index + c.start for c in caps], dtype=int)
-        end = np.array([4 * c.limb_index + c.end for c in caps], dtype=int)
+        # Index of each capsule's segment start / end among the (n_limbs * P) chain points.
+        per_limb = self._fk.n_points
+        start = np.array([per_limb * c.limb_index + c.start for c in caps], dtype=int)
+        end = np.array([per_limb * c.limb_index + c.end for c in caps], dtype=int)
         radius = np.array([c.radius_m for c in caps])
         # Limb-limb pairs by kind: segment-segment, segment-ball (segment first), ball-ball.
         ss: list[tuple[int, int]] = []
@@ -408,8 +441,9 @@ class SelfCollisionChecker:
         """Clearance of every checked pair at every sample.
 
         Args:
-            limb_joint_angles: (n_samples, n_limbs, 6) joint angles [rad] (or one
-                configuration, (n_limbs, 6)).
+            limb_joint_angles: (n_samples, n_joints) whole-body joint angles [rad], limbs
+                in spec order (or one configuration, (n_joints,)); where every limb has
+                six joints also (n_samples, n_limbs, 6) or (n_limbs, 6).
 
         Returns:
             (n_samples, n_pairs) surface distances [m] (segment distance minus radii),
@@ -419,13 +453,13 @@ class SelfCollisionChecker:
             ValueError: wrong shape or non-finite angles.
         """
         q = np.asarray(limb_joint_angles, dtype=float)
-        if q.ndim == 2:
+        if q.ndim == 1 or (q.ndim == 2 and q.shape[1] != self.robot.n_joints):
             q = q[None]
         if not np.all(np.isfinite(q)):
             raise ValueError("joint angles must be finite")
-        points = self._fk(q)  # (n, L, 4, 3)
+        points = self._fk(q)  # (n, L, P, 3)
         n = points.shape[0]
-        # Component-first and contiguous: (3, n, L * 4).
+        # Component-first and contiguous: (3, n, L * P).
         points = np.ascontiguousarray(np.moveaxis(points.reshape(n, -1, 3), -1, 0))
         chunks = [
             self._clearances(points[:, i : i + self.chunk_size])
@@ -434,7 +468,7 @@ class SelfCollisionChecker:
         return np.concatenate(chunks, axis=0) if chunks else np.empty((0, len(self.pair_names)))
 
     def _clearances(self, points: np.ndarray) -> np.ndarray:
-        """Clearances (n, n_pairs) [m] from component-first chain points (3, n, L * 4)."""
+        """Clearances (n, n_pairs) [m] from component-first chain points (3, n, L * P)."""
 
         def take(index: np.ndarray) -> np.ndarray:
             return np.take(points, index, axis=2)  # (3, n, k), C-contiguous
@@ -460,8 +494,8 @@ class SelfCollisionChecker:
         """Self-collision verdict of a sampled motion.
 
         Args:
-            limb_joint_angles: (n_samples, n_limbs, 6) joint angles [rad] of every limb
-                at the sampled times (or one configuration, (n_limbs, 6)).
+            limb_joint_angles: (n_samples, n_joints) joint angles [rad] of every limb at
+                the sampled times (or the other shapes :meth:`clearances` takes).
 
         Returns:
             The report; ``ok`` iff every clearance is at least ``margin_m``.

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from microgait.courses.anchors import Anchor, Course
-from microgait.kinematics.ik import LimbIK
+from microgait.kinematics import limb_ik
 from microgait.outcome import FailureReason
 from microgait.planning.base_trajectory import BaseTrajectory, TrapezoidProfile
 from microgait.planning.collision import SelfCollisionChecker, point_box_distances
@@ -76,7 +76,7 @@ class StridePlan:
         swings: per limb, its swing (time 0 = the swing's start).
         targets: per limb, the anchor it re-grasps.
         times: (n,) planning-rate sample times [s], from 0 to the stride duration.
-        q: (n, n_limbs * 6) joint targets at ``times`` [rad].
+        q: (n, n_joints) joint targets at ``times`` [rad] (limbs in spec order).
         score: duration-weighted contact configuration score of the stride.
         configurations: (t0, t1, score) of each contact configuration.
         modifications: what the plan modification module changed (empty: nominal).
@@ -180,7 +180,8 @@ class StridePlanner:
         self.course = course
         self.gait = gait
         self.limb_names = robot.limb_names
-        self.iks = {l.name: LimbIK(l, gait.singularity_threshold) for l in robot.limbs}
+        self.iks = {l.name: limb_ik(l, gait.singularity_threshold) for l in robot.limbs}
+        self.joint_slices = robot.joint_slices()
         self.hips = {l.name: np.array(l.mount_position_m) for l in robot.limbs}
         self.collision = SelfCollisionChecker(robot, gait.self_collision_margin_m)
         self.scorer = OrderScorer(robot, gait)
@@ -358,7 +359,7 @@ class StridePlanner:
         problem = self._velocity_problem(times, q)
         if problem is not None:
             return problem
-        report = self.collision.check(q.reshape(len(times), len(self.limb_names), 6))
+        report = self.collision.check(q)
         if not report.ok:
             limb = str(report.worst_pair[0]).split(".")[0] if report.worst_pair else ""
             return PlanIssue(
@@ -431,11 +432,12 @@ class StridePlanner:
         i, j = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
         if ratio[i, j] <= 1.0:
             return None
-        limb = self.limb_names[j // 6]
+        k, joint = self.robot.joint_owner(int(j))
+        limb = self.limb_names[k]
         return PlanIssue(
             PlanProblem.VELOCITY_LIMIT,
             limb,
-            f"limb {limb} joint {j % 6 + 1} at {speed[i, j]:.3g} rad/s exceeds its velocity "
+            f"limb {limb} joint {joint + 1} at {speed[i, j]:.3g} rad/s exceeds its velocity "
             f"limit {self.velocity_limits[j]:.3g} rad/s at t={times[i]:.2f} s",
         )
 
@@ -483,12 +485,12 @@ class StridePlanner:
         """Whole-body IK at many stride times.
 
         Returns:
-            q (n, n_limbs * 6), the first failure (time index, limb, reason) or None, and
+            q (n, n_joints), the first failure (time index, limb, reason) or None, and
             per limb the inverse condition numbers (when requested).
         """
         samples = base.sample(times)
         R_b, p_b = samples.rotations, samples.positions
-        q = np.empty((len(times), 6 * len(self.limb_names)))
+        q = np.empty((len(times), self.robot.n_joints))
         failure = None
         conds = {}
         for k, name in enumerate(self.limb_names):
@@ -497,7 +499,8 @@ class StridePlanner:
             P_base = np.einsum("nji,nj->ni", R_b, P - p_b)
             R_base = np.einsum("nji,njk->nik", R_b, R)
             ik = self.iks[name]
-            q0 = stance.q[6 * k : 6 * k + 6]
+            cols = self.joint_slices[k]
+            q0 = stance.q[cols]
             # continuity: each sample's branch near its predecessor's solution
             qk, ok, cond = ik.solve_continuous(
                 P_base, R_base, q0, _BRANCH_PASSES, with_conditioning
@@ -506,13 +509,14 @@ class StridePlanner:
                 i = int(np.flatnonzero(~ok)[0])
                 if failure is None or i < failure[0]:
                     failure = (i, name, "unreachable or outside joint limits")
-            q[:, 6 * k : 6 * k + 6] = qk
+            q[:, cols] = qk
             conds[name] = cond
         if failure is None and dense:
             jumps = np.abs(np.diff(q, axis=0)).max(axis=1) if len(times) > 1 else np.zeros(0)
             if len(jumps) and jumps.max() > _MAX_BRANCH_JUMP_RAD:
                 i = int(np.argmax(jumps)) + 1
-                limb = self.limb_names[int(np.argmax(np.abs(q[i] - q[i - 1]))) // 6]
+                column = int(np.argmax(np.abs(q[i] - q[i - 1])))
+                limb = self.limb_names[self.robot.joint_owner(column)[0]]
                 failure = (i, limb, "IK branch switch")
         return q, failure, conds
 

@@ -1,4 +1,10 @@
-"""The robots of Table I, shipped as TOML files next to this module."""
+"""The built-in robots, shipped as TOML files next to this module.
+
+:data:`BUILTIN_ROBOTS` are the paper's two quadrupeds (Table I; the default robots of a
+study and of the tests that check Table I). :data:`MORPHOLOGY_ROBOTS` are the other
+morphologies built from Table I's links and joints (docs/robots.md): ``hex6``, a hexapod,
+and ``ypp7``, ypp with a 7-DOF limb. :func:`load_robot` takes any of them by name.
+"""
 
 from __future__ import annotations
 
@@ -9,8 +15,12 @@ from pathlib import Path
 from microgait.errors import ConfigError
 from microgait.robots.spec import RobotSpec, load_robot_toml, robot_from_dict
 
-#: Names of the built-in robots (quadruped #1 and #2 of the paper).
+#: Names of the paper's robots (quadruped #1 and #2).
 BUILTIN_ROBOTS = ("ypp", "rpp")
+#: Names of the other built-in morphologies (Table I's links and joints).
+MORPHOLOGY_ROBOTS = ("ypp7",)
+#: Every built-in robot's name.
+ALL_BUILTIN_ROBOTS = BUILTIN_ROBOTS + MORPHOLOGY_ROBOTS
 
 
 def builtin_path(name: str) -> Path:
@@ -24,19 +34,27 @@ def _builtin(name: str) -> RobotSpec:
 
 
 def load_robot(name_or_path: str) -> RobotSpec:
-    """A built-in robot by name (``ypp``, ``rpp``) or a robot spec TOML file.
+    """A built-in robot by name (``ypp``, ``rpp``, ``ypp7``, ...) or a robot spec TOML file.
 
     Raises:
         ConfigError: unknown name, missing file or invalid spec.
     """
-    if name_or_path in BUILTIN_ROBOTS:
+    if name_or_path in ALL_BUILTIN_ROBOTS:
         return _builtin(name_or_path)
     if name_or_path.endswith(".toml"):
         return load_robot_toml(name_or_path)
     raise ConfigError(
         "robot",
-        f"unknown robot {name_or_path!r} (built-ins: {', '.join(BUILTIN_ROBOTS)}, or a .toml file)",
+        f"unknown robot {name_or_path!r} (built-ins: {', '.join(ALL_BUILTIN_ROBOTS)}, or a "
+        ".toml file)",
     )
 
 
-__all__ = ["BUILTIN_ROBOTS", "builtin_path", "load_robot", "robot_from_dict"]
+__all__ = [
+    "ALL_BUILTIN_ROBOTS",
+    "BUILTIN_ROBOTS",
+    "MORPHOLOGY_ROBOTS",
+    "builtin_path",
+    "load_robot",
+    "robot_from_dict",
+]

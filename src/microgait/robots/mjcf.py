@@ -1,9 +1,10 @@
 """MuJoCo model of a robot, built with :class:`mujoco.MjSpec` (no XML templates).
 
 Menagerie conventions: ``visual`` and ``collision`` default classes, a named
-end-effector site per limb (``<limb>_ee``), actuators in joint order (six motors per
-limb, limbs in spec order, then one adhesion actuator per gripper) and a ``home``
-keyframe. Every body has explicit mass properties: nothing relies on MuJoCo's default
+end-effector site per limb (``<limb>_ee``), actuators in joint order (one motor per
+joint, limbs in spec order, then one adhesion actuator per gripper) and a ``home``
+keyframe. Limb body ``<limb>_link<i>`` holds joint i; it sits at the end of the link its
+predecessor carries (or at its predecessor's point) and carries its own link, if any. Every body has explicit mass properties: nothing relies on MuJoCo's default
 density. Only gripper geoms collide (with rails, see :mod:`microgait.execution.scene`);
 limb-limb and limb-base collisions are checked geometrically by the planner.
 """
@@ -49,7 +50,7 @@ _TOUCH_SITE_SCALE = 1.3
 
 
 def joint_name(limb: str, index: int) -> str:
-    """Name of joint ``index`` (1-6) of a limb, e.g. ``LF_j3``."""
+    """Name of joint ``index`` (1-based) of a limb, e.g. ``LF_j3``."""
     return f"{limb}_j{index}"
 
 
@@ -88,6 +89,18 @@ def add_defaults(spec: mujoco.MjSpec) -> None:
     collision.geom.density = 0.0
 
 
+def _limb_layout(limb: LimbSpec) -> list[tuple[float, float | None]]:
+    """Per joint: its body's offset from the previous body along -z [m] and the length of
+    the link it carries (None: none)."""
+    carried = dict(zip(limb.link_carriers, limb.link_lengths_m))
+    out: list[tuple[float, float | None]] = []
+    previous: float | None = None
+    for index in range(1, len(limb.joints) + 1):
+        out.append((previous if previous is not None else 0.0, carried.get(index)))
+        previous = carried.get(index)
+    return out
+
+
 def _add_limb(
     spec: mujoco.MjSpec,
     base: mujoco.MjsBody,
@@ -95,48 +108,30 @@ def _add_limb(
     limb: LimbSpec,
     limb_collisions: bool = False,
 ) -> None:
-    L1, L2, L3 = limb.link_lengths_m
     rho = limb.link_density_kg_m
     j = limb.joints
+    n = len(j)
     down = np.array([0.0, 0.0, -1.0])
-    # (body offset from parent along -z, parts of the body) for joints 1..6.
-    layout = [
-        (0.0, [solid_sphere(j[0].mass_kg, j[0].motor_radius_m, [0, 0, 0])], None),
-        (
-            0.0,
-            [
-                solid_sphere(j[1].mass_kg, j[1].motor_radius_m, [0, 0, 0]),
-                rod(rho * L1, [0, 0, 0], down * L1, limb.link_radius_m),
-            ],
-            L1,
-        ),
-        (
-            L1,
-            [
-                solid_sphere(j[2].mass_kg, j[2].motor_radius_m, [0, 0, 0]),
-                rod(rho * L2, [0, 0, 0], down * L2, limb.link_radius_m),
-            ],
-            L2,
-        ),
-        (L2, [solid_sphere(j[3].mass_kg, j[3].motor_radius_m, [0, 0, 0])], None),
-        (0.0, [solid_sphere(j[4].mass_kg, j[4].motor_radius_m, [0, 0, 0])], None),
-        (
-            0.0,
-            [
-                solid_sphere(j[5].mass_kg, j[5].motor_radius_m, [0, 0, 0]),
-                rod(rho * L3, [0, 0, 0], down * L3, limb.link_radius_m * 0.6),
-            ],
-            L3,
-        ),
-    ]
+    layout = _limb_layout(limb)
     parent = base.add_body(
         name=f"{limb.name}_mount",
         pos=list(limb.mount_position_m),
         quat=_yaw_quat(limb.mount_yaw_deg),
     )
     parent.add_site(name=f"{limb.name}_hip", size=[0.01, 0, 0], group=4)
-    for index, (offset, parts, link_length) in enumerate(layout, start=1):
+    for index, (offset, link_length) in enumerate(layout, start=1):
         spec_j = j[index - 1]
+        last = index == n
+        parts = [solid_sphere(spec_j.mass_kg, spec_j.motor_radius_m, [0, 0, 0])]
+        if link_length is not None:
+            parts.append(
+                rod(
+                    rho * link_length,
+                    [0, 0, 0],
+                    down * link_length,
+                    limb.link_radius_m * (LINK3_RADIUS_SCALE if last else 1.0),
+                )
+            )
         body = parent.add_body(name=f"{limb.name}_link{index}", pos=[0.0, 0.0, -offset])
         _set_inertial(body, combine(parts))
         body.add_joint(
@@ -158,16 +153,16 @@ def _add_limb(
             body.add_geom(
                 default=spec.find_default("visual"),
                 type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                # link 3 stops at the gripper sphere, out of the rangefinder's view
+                # the last link stops at the gripper sphere, out of the rangefinder's view
                 fromto=[
                     0,
                     0,
                     0,
                     0,
                     0,
-                    -(link_length - (robot.gripper.sphere_radius_m if index == 6 else 0.0)),
+                    -(link_length - (robot.gripper.sphere_radius_m if last else 0.0)),
                 ],
-                size=[limb.link_radius_m * (0.6 if index == 6 else 1.0), 0, 0],
+                size=[limb.link_radius_m * (LINK3_RADIUS_SCALE if last else 1.0), 0, 0],
                 rgba=list(_LINK_RGBA),
             )
         if index == 1:
@@ -176,39 +171,46 @@ def _add_limb(
         if limb_collisions:
             _add_body_collision(spec, body, robot, limb, index)
         parent = body
-    add_gripper(spec, parent, limb, L3, robot, limb_collisions)
+    add_gripper(spec, parent, limb, limb.link_lengths_m[-1], robot, limb_collisions)
     if limb_collisions:
         # one limb never collides with itself (parent/child pairs are filtered by MuJoCo;
-        # the others overlap at the wrist centre by construction); the hip ball and the
-        # first link sit on the base's mount
-        names = [f"{limb.name}_link{i}" for i in range(1, 7)] + [gripper_body_name(limb.name)]
+        # the others overlap at shared joint points by construction); the bodies at the
+        # hip (the first link among them) sit on the base's mount
+        names = [f"{limb.name}_link{i}" for i in range(1, n + 1)] + [gripper_body_name(limb.name)]
         for a in range(len(names)):
             for b in range(a + 2, len(names)):
                 spec.add_exclude(bodyname1=names[a], bodyname2=names[b])
-        spec.add_exclude(bodyname1="base", bodyname2=f"{limb.name}_link2")
+        for index in range(2, limb.link_carriers[0] + 1):
+            spec.add_exclude(bodyname1="base", bodyname2=f"{limb.name}_link{index}")
 
 
 def _add_body_collision(
     spec: mujoco.MjSpec, body: mujoco.MjsBody, robot: RobotSpec, limb: LimbSpec, index: int
 ) -> None:
-    """Collision geoms of limb body ``index`` (1-6): the planner's capsule model."""
-    L1, L2, L3 = limb.link_lengths_m
+    """Collision geoms of limb body ``index`` (1-based): the planner's capsule model (a
+    ball at each joint point, on the first body there; a capsule along each link)."""
     j = limb.joints
+    n = len(j)
     common = dict(
         default=spec.find_default("collision"),
         contype=BODY_CONTYPE,
         conaffinity=BODY_CONAFFINITY,
         condim=3,
     )
-    balls = {
-        1: max(j[0].motor_radius_m, j[1].motor_radius_m),
-        3: j[2].motor_radius_m,
-        4: max(j[3].motor_radius_m, j[4].motor_radius_m, j[5].motor_radius_m),
-    }
+    # the joints sharing each point: the hip's, then those after each link but the last
+    groups: list[list[int]] = [[]]
+    for i, (_, link_length) in enumerate(_limb_layout(limb), start=1):
+        groups[-1].append(i)
+        if link_length is not None and i < n:
+            groups.append([])
+    balls = {group[0]: max(j[i - 1].motor_radius_m for i in group) for group in groups}
     links = {
-        2: (L1, limb.link_radius_m),
-        3: (L2, limb.link_radius_m),
-        6: (L3 - robot.gripper.sphere_radius_m, limb.link_radius_m * LINK3_RADIUS_SCALE),
+        c: (
+            (length - robot.gripper.sphere_radius_m, limb.link_radius_m * LINK3_RADIUS_SCALE)
+            if c == n
+            else (length, limb.link_radius_m)
+        )
+        for c, length in zip(limb.link_carriers, limb.link_lengths_m)
     }
     if index in balls:
         body.add_geom(
@@ -412,9 +414,9 @@ class RobotIndex:
     """Addresses of the robot's parts in a compiled model (limbs in spec order).
 
     Attributes:
-        qpos_limb: (n_limbs * 6,) qpos addresses of the limb joints.
-        dof_limb: (n_limbs * 6,) dof addresses of the limb joints.
-        motor: (n_limbs * 6,) actuator ids of the joint motors.
+        qpos_limb: (n_joints,) qpos addresses of the limb joints (limbs in spec order).
+        dof_limb: (n_joints,) dof addresses of the limb joints.
+        motor: (n_joints,) actuator ids of the joint motors.
         adhesion: (n_limbs,) actuator ids of the grippers' adhesion.
         gripper_body: (n_limbs,) gripper body ids.
         ee_site: (n_limbs,) end-effector site ids.
@@ -454,11 +456,13 @@ class RobotIndex:
         def jid(name: str) -> int:
             return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
 
-        joints = [jid(joint_name(l.name, i)) for l in robot.limbs for i in range(1, 7)]
+        joints = [
+            jid(joint_name(l.name, i)) for l in robot.limbs for i in range(1, len(l.joints) + 1)
+        ]
         motor = [
             mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, joint_name(l.name, i) + "_motor")
             for l in robot.limbs
-            for i in range(1, 7)
+            for i in range(1, len(l.joints) + 1)
         ]
 
         def ids(objtype: mujoco.mjtObj, names: Iterable[str]) -> np.ndarray:
