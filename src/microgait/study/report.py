@@ -13,6 +13,9 @@ writes, next to it:
 * ``heatmap_<robot>.png`` per robot, ``heatmap_morphology.png``, greyed out where a cell
   is not significant under the chosen correction (``corrections.Correction``);
 * ``trials.csv``: the flat trial table (also ``trials.parquet`` when pyarrow is installed);
+* ``robustness.csv``, ``robustness.png``: success rate and failure reasons against
+  disturbance level, the curves of the conditions side by side (when the study has
+  conditions that differ only in the size of one disturbance: ``study.robustness``);
 * ``report.md``: all of it together, with the study definition and the versions.
 
 When ``DIR/manifest.json`` exists (the runner writes it) the report covers exactly the
@@ -126,6 +129,8 @@ def _write_report(study_dir: Path, correction: Correction, out: Path) -> list[Pa
     ]
     heatmaps = _write_heatmaps(out, comparisons, robots, correction)
     files += list(heatmaps.values())
+    robustness, robustness_files = _write_robustness(out, rows, manifest)
+    files += robustness_files
     files += write_trials_table(out, rows)
     header = _header(study_dir, manifest, rows, len(all_rows) - len(rows))
     body = [
@@ -133,6 +138,7 @@ def _write_report(study_dir: Path, correction: Correction, out: Path) -> list[Pa
         *_versions_markdown(_versions(manifest, results)),
         success_markdown(rows, robots, conditions, margins_name).replace("## ", "### "),
         *comparisons_markdown(comparisons, heatmaps, correction),
+        *robustness,
         "## Files",
         "",
         *(f"- [`{f}`]({f})" for f in [*(f.name for f in files), "report.md"]),
@@ -167,6 +173,29 @@ def _write_margins(
         output_path(out, "margins.png"),
         lambda tmp: write_margins_plot(rows, robots, conditions, tmp, thresholds) is not None,
     )
+
+
+def _write_robustness(
+    out: Path, rows: Sequence[Row], manifest: Mapping[str, Any] | None
+) -> tuple[list[str], list[Path]]:
+    """The robustness section and files (none when the study has no curve)."""
+    from microgait.study.robustness import (
+        curves,
+        curves_markdown,
+        write_curves_csv,
+        write_curves_plot,
+    )
+
+    found = curves(rows, manifest)
+    if not found:
+        return [], []
+    files = [_write(out, "robustness.csv", lambda tmp: write_curves_csv(tmp, found))]
+    plot = write_atomic(
+        output_path(out, "robustness.png"),
+        lambda tmp: write_curves_plot(tmp, found) is not None,
+    )
+    files += [plot] if plot else []
+    return curves_markdown(found, plot.name if plot else None), files
 
 
 def _write_heatmaps(
