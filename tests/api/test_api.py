@@ -63,8 +63,11 @@ def test_public_functions_are_typed() -> None:
 def test_run_trial_signature_is_the_documented_one() -> None:
     parameters = inspect.signature(microgait.run_trial).parameters
     assert list(parameters) == [
-        "robot", "course_seed", "condition", "strides", "distance_m", "record", "gait_overrides",
+        "robot", "course_seed", "condition", "strides", "distance_m", "record",
+        "disturbance", "study_seed", "gait_overrides",
     ]  # fmt: skip
+    # W_others (issue 18): none by default, drawn from the study seed when given
+    assert parameters["disturbance"].default is None and parameters["study_seed"].default == 0
     assert parameters["condition"].default == "baseline"
     assert parameters["distance_m"].default == 10.0 and parameters["record"].default is True
     assert parameters["strides"].kind is inspect.Parameter.KEYWORD_ONLY

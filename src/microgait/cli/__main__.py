@@ -1,0 +1,5 @@
+"""``python -m microgait.cli``."""
+
+from microgait.cli import main
+
+main()
