@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
-from typing import Any
 
 import click
 
@@ -138,38 +137,23 @@ def trial(
         from microgait.disturbances import load_disturbances
 
         disturbed = load_disturbances(disturbance) or None
-        for flag, used in (("--video", video), ("--view", view), ("--plan-out", plan_out)):
-            if used:
-                raise ConfigError(flag, "not available with --disturbance yet")
     try:
-        if disturbed is not None:
-            result = _disturbed_trial(
-                robot,
-                course_seed,
-                gait,
-                condition,
-                strides,
-                disturbed,
-                study_seed,
-                wall_budget,
-                plot,
-                series,
-            )
-        else:
-            result = run_cli_trial(
-                robot,
-                course_seed,
-                gait,
-                condition,
-                strides=strides,
-                video=video,
-                view=view,
-                plot=plot,
-                wall_budget_s=wall_budget,
-                live=not (as_json or quiet) and sys.stderr.isatty(),
-                series=series,
-                plan_out=plan_out,
-            )
+        result = run_cli_trial(
+            robot,
+            course_seed,
+            gait,
+            condition,
+            strides=strides,
+            video=video,
+            view=view,
+            plot=plot,
+            wall_budget_s=wall_budget,
+            live=not (as_json or quiet) and sys.stderr.isatty(),
+            series=series,
+            plan_out=plan_out,
+            disturbance=disturbed,
+            study_seed=study_seed,
+        )
     except KinematicsError as error:  # no start stance: name what the user set
         culprit = next((k for k in ("base_height_m", "stance_length_m") if k in changes), None)
         where = f"gait.{culprit}" if culprit else "--robot"
@@ -182,40 +166,3 @@ def trial(
         click.echo(json.dumps(result.to_dict()))
     else:
         click.echo(result.summary())
-
-
-def _disturbed_trial(
-    robot: Any,
-    course_seed: int,
-    gait: Any,
-    condition: str,
-    strides: int | None,
-    disturbance: Any,
-    study_seed: int,
-    wall_budget: float | None,
-    plot: Path | None,
-    series: Path | None,
-) -> Any:
-    """``trial --disturbance``: the API's trial with W_others (no video, viewer or plan
-    export yet: execution/session.py does not pass a disturbance on)."""
-    from microgait import api
-
-    runner = api.runner_for(
-        robot,
-        course_seed,
-        gait,
-        condition,
-        strides=strides,
-        record=bool(plot or series),
-        disturbance=disturbance,
-        study_seed=study_seed,
-    )
-    runner.options.wall_time_budget_s = wall_budget
-    result = runner.run()
-    if plot is not None:
-        from microgait.metrics.plots import plot_trial
-
-        plot_trial(runner, result, plot)
-    if series is not None:
-        runner.series.save(series)
-    return result

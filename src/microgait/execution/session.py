@@ -15,7 +15,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from enum import Enum
 from pathlib import Path
-from typing import cast
+from typing import Any, cast
 
 import mujoco
 import numpy as np
@@ -294,8 +294,11 @@ def run_cli_trial(
     live: bool = True,
     series: Path | None = None,
     plan_out: Path | None = None,
+    disturbance: Any = None,
+    study_seed: int = 0,
 ) -> TrialResult:
-    """Run a trial for the CLI with the requested outputs.
+    """Run a trial for the CLI with the requested outputs (and the disturbances W_others of
+    ``disturbance``, drawn from ``study_seed``, see :mod:`microgait.disturbances`).
 
     The trial is :func:`microgait.api.runner_for`'s (the Python API's); it records its
     time series only for ``plot`` or ``series``. ``live`` writes a one-line progress
@@ -306,7 +309,14 @@ def run_cli_trial(
     from microgait.api import runner_for
 
     runner = runner_for(
-        robot, course_seed, gait, condition, strides=strides, record=bool(plot or series)
+        robot,
+        course_seed,
+        gait,
+        condition,
+        strides=strides,
+        record=bool(plot or series),
+        disturbance=disturbance,
+        study_seed=study_seed,
     )
     options = runner.options
     options.wall_time_budget_s = wall_budget_s
