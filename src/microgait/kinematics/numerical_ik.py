@@ -350,14 +350,27 @@ def _solve_all(
     ok: np.ndarray,
 ) -> None:
     """Solve every target: from its reference row, or (``chain``) from the previous
-    target's solution where that one succeeded."""
+    target's solution where that one succeeded; a start that fails is followed by the
+    reference row and then the posture (a sample that only those reach may lie on
+    another branch: the planner's branch-switch check sees the jump)."""
+    posture = limb[6]
     previous_ok = False
     for k in range(len(positions)):
-        q = q_out[k - 1].copy() if chain and previous_ok else q_ref[k].copy()
-        pos_err, ang_err = _iterate(
-            limb, scale, task, positions[k], rotations[k], q, use_limits, max_iter
-        )
-        ok[k] = pos_err <= SUCCESS_TOLERANCE_M and ang_err <= SUCCESS_TOLERANCE_RAD
+        for attempt in range(3):
+            if attempt == 0:
+                q = q_out[k - 1].copy() if chain and previous_ok else q_ref[k].copy()
+            elif attempt == 1:
+                if not (chain and previous_ok):
+                    continue  # the first attempt started from the reference
+                q = q_ref[k].copy()
+            else:
+                q = posture.copy()
+            pos_err, ang_err = _iterate(
+                limb, scale, task, positions[k], rotations[k], q, use_limits, max_iter
+            )
+            ok[k] = pos_err <= SUCCESS_TOLERANCE_M and ang_err <= SUCCESS_TOLERANCE_RAD
+            if ok[k]:
+                break
         q_out[k] = q
         previous_ok = ok[k]
 
@@ -497,19 +510,33 @@ class NumericalLimbIK:
             )
             reason = "joint_limits" if free_ok.any() else "unreachable"
             return IKResult(False, nan, reason, 0.0, True)
-        if q_ref is not None:
-            best = q[0]
-        else:
-            best_cost = np.inf
-            best = q[int(np.flatnonzero(ok)[0])]
-            for candidate in q[ok]:
-                knee = self.kin.frames(candidate).knee
-                offset = candidate - self.posture
-                cost = -float(knee @ knee) + 1e-3 * float(offset @ offset)
-                if cost < best_cost - 1e-12:
-                    best, best_cost = candidate, cost
+        best = q[0] if q_ref is not None else self._home(q[ok])
         conditioning = self.kin.conditioning(best)
         return IKResult(True, best, None, conditioning, bool(conditioning < self.threshold))
+
+    def _home(self, candidates: np.ndarray) -> np.ndarray:
+        """The home posture among solutions (k, n_joints) of one target.
+
+        Non-redundant limbs: the closed form's rule, the knee farthest from the base
+        origin, nearest the posture among equals. Redundant limbs: the posture decides
+        first (the weighted distance within 1e-6 of the least), the knee rule among the
+        solutions that tie (the swivel would otherwise push the knee out).
+        """
+        offsets = candidates - self.posture
+        knees = np.array([self.kin.frames(c).knee for c in candidates])
+        knee_out = -np.einsum("ij,ij->i", knees, knees)
+        if self.n_joints > 6:
+            posture_cost = np.einsum("ij,j,ij->i", offsets, self.posture_weights, offsets)
+            keep = posture_cost <= posture_cost.min() + 1e-6
+            cost = np.where(keep, knee_out, np.inf)
+        else:
+            cost = knee_out + 1e-3 * np.einsum("ij,ij->i", offsets, offsets)
+        best = 0
+        for i in range(1, len(candidates)):  # the first of equals (seed order)
+            if cost[i] < cost[best] - 1e-12:
+                best = i
+        out: np.ndarray = candidates[best]
+        return out
 
     def solve_many(
         self,

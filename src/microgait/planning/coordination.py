@@ -1,9 +1,13 @@
 """Interlimb-parameterized whole-body coordination: swing order, phase overlap, durations.
 
-A stride swings every limb once, in a swing order. Phase overlap is permitted only between
-swings (1-2) and (3-4) (in general: swings 2j+1 and 2j+2); every other transition has zero
-overlap, so swing 3 starts when swing 2 ends. The overlap of a pair is a fraction alpha of
-the shorter swing of the pair: swing 2 starts ``alpha * min(T1, T2)`` before swing 1 ends.
+A stride swings every limb once, in a swing order. The order is cut into consecutive
+overlap groups (:func:`overlap_group_size`): pairs (1-2), (3-4), (5-6) for the quadruped
+gaits, ``opt`` and ``ripple``, triples (1-2-3), (4-5-6) for ``tripod``, single swings for
+``wave``. Phase overlap is permitted only between consecutive swings of one group; the
+first swing of a group starts when the previous group's last swing ends. The overlap of
+two consecutive swings is a fraction alpha of the shorter of the two: swing 2 starts
+``alpha * min(T1, T2)`` before swing 1 ends (so with alpha = 1 and equal swings a group
+swings together: a tripod's three limbs at once).
 Swing durations are proportional to the swing displacement: each swing lasts
 ``release + grasp + k * L_i`` (L_i the path length of its moving stages), with one k per
 stride; the swing speed limit gives ``k >= 1.875 / v_swing`` (a rest-to-rest quintic peaks
@@ -83,21 +87,38 @@ class SwingSchedule:
         return out
 
 
-def _pair_min_lengths(lengths: np.ndarray) -> float:
-    """Sum over overlapping pairs (1-2), (3-4), ... of the shorter swing's path length."""
-    return float(sum(min(lengths[i], lengths[i + 1]) for i in range(0, len(lengths) - 1, 2)))
+#: Swings per overlap group of each swing-order policy (the others: pairs).
+_GROUP_SIZES = {"tripod": 3, "wave": 1}
 
 
-def _n_pairs(n: int) -> int:
-    return n // 2
+def overlap_group_size(policy: str) -> int:
+    """Swings per overlap group: 3 for ``tripod``, 1 for ``wave``, else 2 (pairs)."""
+    return _GROUP_SIZES.get(policy, 2)
+
+
+def _overlaps(n: int, group: int) -> list[int]:
+    """The swings (0-based) that overlap their predecessor: every one but a group's first."""
+    return [i for i in range(n) if i % group != 0]
+
+
+def _pair_min_lengths(lengths: np.ndarray, group: int = 2) -> float:
+    """Sum over overlapping consecutive swings ((1-2), (3-4), ... for pairs) of the
+    shorter swing's path length."""
+    return float(sum(min(lengths[i - 1], lengths[i]) for i in _overlaps(len(lengths), group)))
+
+
+def _n_pairs(n: int, group: int = 2) -> int:
+    """Number of overlapping transitions."""
+    return len(_overlaps(n, group))
 
 
 def swing_time(gait: GaitParams, lengths: np.ndarray, k: float, alpha: float) -> float:
     """Stride duration of the swings alone for a time scale k and overlap alpha [s]."""
     t_g = gait.release_time_s + gait.grasp_time_s
     n = len(lengths)
-    return t_g * (n - alpha * _n_pairs(n)) + k * (
-        lengths.sum() - alpha * _pair_min_lengths(lengths)
+    group = overlap_group_size(gait.swing_order)
+    return t_g * (n - alpha * _n_pairs(n, group)) + k * (
+        lengths.sum() - alpha * _pair_min_lengths(lengths, group)
     )
 
 
@@ -108,7 +129,10 @@ def optimal_overlap(gait: GaitParams, lengths: np.ndarray, base_duration_s: floa
     need = swing_time(gait, lengths, k_min, 0.0) - base_duration_s
     if need <= 0.0:
         return 0.0
-    per_alpha = t_g * _n_pairs(len(lengths)) + k_min * _pair_min_lengths(lengths)
+    group = overlap_group_size(gait.swing_order)
+    per_alpha = t_g * _n_pairs(len(lengths), group) + k_min * _pair_min_lengths(lengths, group)
+    if per_alpha <= 0.0:  # nothing overlaps (wave): no overlap can shorten the swings
+        return 0.0
     return float(min(gait.max_overlap, need / per_alpha))
 
 
@@ -131,13 +155,14 @@ def build_schedule(
     stride = max(base_duration_s, t_swing)
     t_g = gait.release_time_s + gait.grasp_time_s
     n = len(order)
-    denominator = lengths.sum() - alpha * _pair_min_lengths(lengths)
-    k = (stride - t_g * (n - alpha * _n_pairs(n))) / denominator
+    group = overlap_group_size(gait.swing_order)
+    denominator = lengths.sum() - alpha * _pair_min_lengths(lengths, group)
+    k = (stride - t_g * (n - alpha * _n_pairs(n, group))) / denominator
     durations = t_g + k * lengths
     starts = np.zeros(n)
     t = 0.0
     for i in range(n):
-        if i % 2 == 1:  # second swing of a pair: starts alpha * shorter swing before the first ends
+        if i % group != 0:  # a group's later swing: alpha * shorter swing before the previous ends
             overlap = alpha * min(durations[i - 1], durations[i])
             starts[i] = starts[i - 1] + durations[i - 1] - overlap
         else:
@@ -148,34 +173,82 @@ def build_schedule(
     )
 
 
-def _quadrant(robot: RobotSpec) -> dict[tuple[str, str], str]:
-    if len(robot.limbs) != 4:
-        raise ConfigError("gait.swing_order", "amble and trot are defined for quadrupeds only")
-    out: dict[tuple[str, str], str] = {}
+#: The canonical orders of each limb count: the policy's name, its limbs per side.
+QUADRUPED_GAITS = ("amble", "trot")
+HEXAPOD_GAITS = ("tripod", "ripple", "wave")
+_GAIT_LIMBS = {name: 4 for name in QUADRUPED_GAITS} | {name: 6 for name in HEXAPOD_GAITS}
+
+
+def canonical_gaits(n_limbs: int) -> tuple[str, ...]:
+    """The canonical swing orders defined for a robot of ``n_limbs`` limbs."""
+    return tuple(name for name, count in _GAIT_LIMBS.items() if count == n_limbs)
+
+
+def _sides(robot: RobotSpec, policy: str) -> dict[str, list[str]]:
+    """Per side, the limb names from hind to front (by mount x); refuses a robot the
+    policy is not defined for, saying which policies it has."""
+    count = _GAIT_LIMBS.get(policy)
+    if count is None:
+        raise ConfigError("gait.swing_order", f"no canonical order for {policy!r}")
+    n = len(robot.limbs)
+    own = canonical_gaits(n)
+    others = ", ".join(("opt", *own))
+    if n != count:
+        raise ConfigError(
+            "gait.swing_order",
+            f"{policy} is a {count}-limb gait ({count // 2} limbs a side); robot "
+            f"{robot.name!r} has {n} limbs: use {others}",
+        )
+    out = {}
     for side in ("left", "right"):
         limbs = sorted(
             (l for l in robot.limbs if l.side == side), key=lambda l: l.mount_position_m[0]
         )
-        if len(limbs) != 2:
-            raise ConfigError("gait.swing_order", "amble and trot need two limbs per side")
-        out[(side, "hind")], out[(side, "front")] = limbs[0].name, limbs[1].name
+        if len(limbs) != count // 2:
+            raise ConfigError(
+                "gait.swing_order",
+                f"{policy} needs {count // 2} limbs a side; robot {robot.name!r} has "
+                f"{len(limbs)} on its {side} side: use opt",
+            )
+        out[side] = [l.name for l in limbs]
     return out
 
 
 def canonical_order(robot: RobotSpec, policy: str) -> tuple[str, ...]:
     """The canonical swing orders (see docs/planner.md for their Hildebrand diagrams).
 
+    Quadrupeds (two limbs a side, hind H and front F, by mount x):
+
     * amble — lateral-sequence four-beat walk: LH, LF, RH, RF (the overlapping pairs are
       the ipsilateral hind-front pairs);
     * trot — diagonal pairs: LF, RH, then RF, LH (with overlap the diagonal limbs swing
       together).
+
+    Hexapods (three limbs a side: hind 3, middle 2, front 1):
+
+    * tripod — two alternating tripods, L1 R2 L3 then R1 L2 R3 (each an overlap group of
+      three: with overlap 1 a tripod swings at once);
+    * ripple — each side a back-to-front wave, the sides half a cycle apart: (L3, R2),
+      (L2, R1), (L1, R3), each pair an overlap group;
+    * wave — one limb at a time, back to front, left then right: L3 L2 L1 R3 R2 R1 (no
+      overlap).
+
+    Raises:
+        ConfigError: the policy is not defined for the robot's limbs (the message lists
+            the policies that are).
     """
-    q = _quadrant(robot)
+    sides = _sides(robot, policy)
+    left, right = sides["left"], sides["right"]
     if policy == "amble":
-        return (q["left", "hind"], q["left", "front"], q["right", "hind"], q["right", "front"])
+        return (left[0], left[1], right[0], right[1])
     if policy == "trot":
-        return (q["left", "front"], q["right", "hind"], q["right", "front"], q["left", "hind"])
-    raise ConfigError("gait.swing_order", f"no canonical order for {policy!r}")
+        return (left[1], right[0], right[1], left[0])
+    hind, middle, front = 0, 1, 2
+    if policy == "tripod":
+        return (left[front], right[middle], left[hind], right[front], left[middle], right[hind])
+    if policy == "ripple":
+        return (left[hind], right[middle], left[middle], right[front], left[front], right[hind])
+    return (left[hind], left[middle], left[front], right[hind], right[middle], right[front])
 
 
 def all_orders(limbs: Sequence[str]) -> list[tuple[str, ...]]:

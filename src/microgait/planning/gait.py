@@ -87,7 +87,7 @@ SwingOffset = Annotated[float, Strict(), Field(ge=0.0, le=MAX_SWING_OFFSET_M, al
 Speed = Annotated[float, Strict(), Field(gt=0.0, le=MAX_SPEED_M_S, allow_inf_nan=False)]
 ScoreWeight = Annotated[float, Strict(), Field(ge=0.0, le=MAX_SCORE_WEIGHT, allow_inf_nan=False)]
 
-SwingOrderPolicy = Literal["opt", "amble", "trot"]
+SwingOrderPolicy = Literal["opt", "amble", "trot", "tripod", "ripple", "wave"]
 
 
 class GaitParams(BaseModel):
@@ -96,9 +96,11 @@ class GaitParams(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
     swing_order: SwingOrderPolicy = "opt"
-    """Swing-order policy: opt (best contact configuration score), amble, trot."""
+    """Swing-order policy: opt (best contact configuration score), the quadruped gaits
+    amble and trot, the hexapod gaits tripod, ripple and wave (planning/coordination.py)."""
     overlap: Literal["opt"] | Fraction = 0.3
-    """Phase overlap of swings (1-2) and (3-4) as a fraction of the shorter swing, or opt."""
+    """Phase overlap of consecutive swings of an overlap group (pairs (1-2), (3-4), ...;
+    tripod: triples; wave: none) as a fraction of the shorter swing, or opt."""
     max_overlap: Fraction = 0.5
     """Largest overlap the opt policy may choose [-]."""
     stride_length_m: GaitLength = 0.6
@@ -259,6 +261,62 @@ CONDITIONS: dict[str, dict[str, Any]] = {
 }
 
 
+#: Conditions of the canonical hexapod gaits, one change from the baseline each (six-limb
+#: robots; not in CONDITIONS, so a study's default conditions stay the paper's eight).
+HEXAPOD_CONDITIONS: dict[str, dict[str, Any]] = {
+    "tripod": {"swing_order": "tripod"},
+    "ripple": {"swing_order": "ripple"},
+    "wave": {"swing_order": "wave"},
+}
+#: Every named condition.
+ALL_CONDITIONS: dict[str, dict[str, Any]] = CONDITIONS | HEXAPOD_CONDITIONS
+#: The limb counts a condition applies to; a condition not listed applies to any robot
+#: (its changes need no particular limbs). amble and trot are quadruped orders (two limbs
+#: a side), tripod, ripple and wave hexapod orders (three a side).
+CONDITION_LIMB_COUNTS: dict[str, tuple[int, ...]] = {
+    "amble": (4,),
+    "trot": (4,),
+    "tripod": (6,),
+    "ripple": (6,),
+    "wave": (6,),
+}
+
+
+def condition_applies(name: str, n_limbs: int) -> bool:
+    """Whether condition ``name`` is defined for a robot of ``n_limbs`` limbs."""
+    counts = CONDITION_LIMB_COUNTS.get(name)
+    return counts is None or n_limbs in counts
+
+
+def conditions_for(n_limbs: int) -> dict[str, dict[str, Any]]:
+    """The named conditions that apply to a robot of ``n_limbs`` limbs (a fresh copy)."""
+    return {
+        name: dict(changes)
+        for name, changes in ALL_CONDITIONS.items()
+        if condition_applies(name, n_limbs)
+    }
+
+
+def check_condition(name: str, n_limbs: int, robot: str = "the robot") -> None:
+    """Refuse a condition that does not apply to a robot of ``n_limbs`` limbs.
+
+    Raises:
+        ConfigError: (field ``condition``) naming the limb counts it applies to and the
+            conditions that do apply; also for an unknown name.
+    """
+    if name not in ALL_CONDITIONS:
+        raise ConfigError(
+            "condition", f"unknown condition {name!r} (one of {', '.join(ALL_CONDITIONS)})"
+        )
+    if not condition_applies(name, n_limbs):
+        counts = " or ".join(str(n) for n in CONDITION_LIMB_COUNTS[name])
+        raise ConfigError(
+            "condition",
+            f"{name} applies to {counts}-limb robots; {robot} has {n_limbs} limbs "
+            f"(its conditions: {', '.join(conditions_for(n_limbs))})",
+        )
+
+
 def gait_from_dict(data: dict[str, Any], field_prefix: str = "gait") -> GaitParams:
     """Validate gait parameters, raising ConfigError naming the field."""
     try:
@@ -273,11 +331,11 @@ def gait_from_dict(data: dict[str, Any], field_prefix: str = "gait") -> GaitPara
 
 def condition_params(name: str, overrides: dict[str, Any] | None = None) -> GaitParams:
     """Gait parameters of a named condition, with optional overrides (``--set``)."""
-    if name not in CONDITIONS:
+    if name not in ALL_CONDITIONS:
         raise ConfigError(
-            "condition", f"unknown condition {name!r} (one of {', '.join(CONDITIONS)})"
+            "condition", f"unknown condition {name!r} (one of {', '.join(ALL_CONDITIONS)})"
         )
-    return gait_from_dict({**CONDITIONS[name], **(overrides or {})})
+    return gait_from_dict({**ALL_CONDITIONS[name], **(overrides or {})})
 
 
 #: GaitParams fields that ``--set`` passes on as text, and those it reads as booleans.

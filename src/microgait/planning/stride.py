@@ -31,6 +31,7 @@ from microgait.planning.coordination import (
 )
 from microgait.planning.gait import GaitParams
 from microgait.planning.order_score import OrderScorer
+from microgait.planning.orders import canonical_candidates, ranked, search_orders
 from microgait.planning.repair import (
     Modification,
     Order,
@@ -189,6 +190,7 @@ class StridePlanner:
             canonical_order(robot, gait.swing_order) if gait.swing_order != "opt" else None
         )
         self.orders = all_orders(self.limb_names)
+        self.canonical_orders = canonical_candidates(robot)
         self.velocity_limits = np.array(
             [j.velocity_limit_rad_s for l in robot.limbs for j in l.joints]
         )
@@ -252,20 +254,22 @@ class StridePlanner:
         self.last_order_scores = None
         if self.fixed_order is not None:
             orders = [self.fixed_order]
-        else:
-            scores = self.scorer.scores(
-                self.orders,
-                stance,
-                targets,
-                setup.poses,
-                setup.lengths,
-                setup.lifts,
-                setup.base_for,
-                setup.base_duration,
+        else:  # every order of a quadruped, a beam search's for more limbs
+            self.last_order_scores = search_orders(
+                self.limb_names,
+                lambda candidates: self.scorer.scores(
+                    candidates,
+                    stance,
+                    targets,
+                    setup.poses,
+                    setup.lengths,
+                    setup.lifts,
+                    setup.base_for,
+                    setup.base_duration,
+                ),
+                self.canonical_orders,
             )
-            self.last_order_scores = dict(zip(self.orders, scores))
-            ranked = sorted(range(len(self.orders)), key=lambda i: -scores[i])
-            orders = [self.orders[i] for i in ranked]
+            orders = ranked(self.last_order_scores)
         return try_orders(
             orders,
             lambda order: self._plan_order(stance, setup, order),

@@ -18,7 +18,7 @@ from microgait.robots.spec import RobotSpec, load_robot_toml, robot_from_dict
 #: Names of the paper's robots (quadruped #1 and #2).
 BUILTIN_ROBOTS = ("ypp", "rpp")
 #: Names of the other built-in morphologies (Table I's links and joints).
-MORPHOLOGY_ROBOTS = ("ypp7",)
+MORPHOLOGY_ROBOTS = ("hex6", "ypp7")
 #: Every built-in robot's name.
 ALL_BUILTIN_ROBOTS = BUILTIN_ROBOTS + MORPHOLOGY_ROBOTS
 
