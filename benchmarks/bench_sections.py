@@ -34,7 +34,7 @@ PARTS = [  # (object attribute path, method, label); nested labels are parts of 
     ("@trial", "rebase", "  re-grasp rebasing"),
     ("", "_spline", "joint splines"),
     ("recorder", "flush", "metrics flush"),
-    ("_loop", "run", "compiled 1 kHz loop"),
+    ("loop", "run", "compiled 1 kHz loop"),
 ]
 
 

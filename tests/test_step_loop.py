@@ -53,7 +53,7 @@ def _run(robot: str, condition: str, course: int, compiled: bool):
         condition,
         TrialOptions(traversal_m=0.6, compiled_loop=compiled, ctrl_log=log),
     )
-    assert (runner._loop is not None) == compiled
+    assert isinstance(runner.loop, kernel.StepLoop) == compiled
     return runner.run(), np.array(log)
 
 
@@ -84,14 +84,14 @@ def test_no_jit_environment_variable_selects_the_python_loop() -> None:
         "print(kernel.available(), kernel.unavailable_reason());"
         "r = TrialRunner(load_robot('ypp'), 0, condition_params('baseline'), 'baseline',"
         " TrialOptions(max_strides=1));"
-        "print(r._loop is None, r.run().outcome)"
+        "print(type(r.loop).__name__, r.run().outcome)"
     )
     env = dict(os.environ, MICROGAIT_NO_JIT="1")
     out = subprocess.run(
         [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
     ).stdout.split("\n")
     assert out[0] == "False disabled by MICROGAIT_NO_JIT"
-    assert out[1] == "True completed_strides"
+    assert out[1] == "PythonStepLoop completed_strides"
 
 
 def test_an_unusable_numba_cache_still_gives_the_compiled_loop(monkeypatch) -> None:

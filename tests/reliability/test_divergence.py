@@ -22,6 +22,7 @@ import pytest
 from reliability_support import BAD_COURSE, FIGURES, INJECT_AT_S, diverging_trial, nan_injector
 
 from microgait.control.computed_torque import ComputedTorqueController
+from microgait.execution import kernel
 from microgait.execution.trial import TrialOptions, TrialRunner, run_trial
 from microgait.planning.gait import condition_params
 from microgait.robots import load_robot
@@ -135,7 +136,7 @@ def test_nan_command_ends_the_trial_diverged_in_both_loops(compiled: bool) -> No
     )
     runner = TrialRunner(load_robot("ypp"), 0, condition_params("baseline"), "baseline", options)
     holder["runner"] = runner
-    assert (runner._loop is not None) == compiled
+    assert isinstance(runner.loop, kernel.StepLoop) == compiled
     result = runner.run()
     FIGURES["divergence: cases"] += 1
     assert result.failure_reason == "diverged", (result.failure_reason, result.failure_detail)

@@ -19,12 +19,10 @@ and monitors), then checks the period as the trial checks its chunks:
 
 from __future__ import annotations
 
-import mujoco
 import numpy as np
 
 from microgait.envs import fast
 from microgait.execution import kernel
-from microgait.execution.kernel import StepLoop
 from microgait.execution.trial import TrialRunner
 from microgait.execution.wrench_check import WrenchCheck
 from microgait.outcome import FailureReason
@@ -62,17 +60,8 @@ class JointLevelWorld:
         self.n = int(steps_per_period)
         self.names = list(runner.limb_names)
         idx, data = self.index, self.data
-        self.loop = (
-            StepLoop(
-                self.model,
-                data,
-                runner.controller,
-                data.actuator_force[idx.motor_slice],
-                runner.correction,
-            )
-            if kernel.available()
-            else None
-        )
+        # the trial's own loop (compiled where it loads, else its Python reference)
+        self.loop = runner.loop
         self.block = RECORD_PERIODS * self.n
         self.rec = runner.recorder
         adhesion = np.asarray(idx.adhesion)
@@ -133,28 +122,10 @@ class JointLevelWorld:
 
     def _run(self, lo: int, hi: int) -> int:
         """Steps ``lo .. hi-1`` of the record block; the step whose state went bad, or hi."""
-        if self.loop is not None:
-            rec = self.rec
-            return self.loop.run(
-                lo, hi, self.q_des, self.qd_des, self.qdd_des, rec.sens, rec.tau, rec.qvel, rec.q
-            )
-        return self._run_python(lo, hi)
-
-    def _run_python(self, lo: int, hi: int) -> int:
-        """The Python twin of the compiled loop (numba missing or MICROGAIT_NO_JIT=1)."""
-        model, data, idx, rec = self.model, self.data, self.index, self.rec
-        controller = self.runner.controller
-        for s in range(lo, hi):
-            mujoco.mj_step1(model, data)
-            controller.apply(data, self.q_des[s], self.qd_des[s], self.qdd_des[s])
-            mujoco.mj_step2(model, data)
-            if any(w.number for w in self._bad):
-                return s
-            rec.sens[s] = data.sensordata
-            rec.tau[s] = data.actuator_force[idx.motor_slice]
-            rec.qvel[s] = data.qvel[idx.dof_slice]
-            rec.q[s] = data.qpos[idx.qpos_slice]
-        return hi
+        rec = self.rec
+        return self.loop.run(
+            lo, hi, self.q_des, self.qd_des, self.qdd_des, rec.sens, rec.tau, rec.qvel, rec.q
+        )
 
     def _check(self, lo: int, hi: int, adhesion: np.ndarray) -> tuple[FailureReason, str] | None:
         """The monitors of the period's steps ``lo .. hi-1``."""

@@ -257,3 +257,64 @@ class StepLoop:
             self._law,
             self._watch,
         )
+
+
+class PythonStepLoop:
+    """The 1 kHz loop in Python: the reference of :class:`StepLoop` and its fallback (numba
+    missing, ``MICROGAIT_NO_JIT=1``, ``TrialOptions(compiled_loop=False)``), with the same
+    constructor and :meth:`run`. Per step: the command ``q_des + correction``,
+    ``mj_step1``, the controller's law, ``mj_step2``, MuJoCo's bad-state counters, the rows
+    of the stride's buffers.
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        controller: Any,
+        motor_force: np.ndarray,
+        correction: np.ndarray,
+    ) -> None:
+        idx = controller.index
+        self.model, self.data, self.controller = model, data, controller
+        self._motor_force = motor_force
+        self._correction = correction
+        self._q_cmd = np.zeros(len(correction))
+        self._qvel = data.qvel[idx.dof_slice]
+        self._qpos = data.qpos[idx.qpos_slice]
+        self._bad = tuple(data.warning[w] for w in BAD_STATE_WARNINGS)  # live views
+
+    def run(
+        self,
+        s0: int,
+        s1: int,
+        q_des: np.ndarray,
+        qd_des: np.ndarray,
+        qdd_des: np.ndarray,
+        sens: np.ndarray,
+        tau_buf: np.ndarray,
+        qvel_buf: np.ndarray,
+        q_buf: np.ndarray,
+        ctrl_rec: np.ndarray | None = None,
+    ) -> int:
+        """Steps ``s0 .. s1-1``; returns ``s1``, or the step whose state went bad."""
+        model, data, controller = self.model, self.data, self.controller
+        step1, step2 = mujoco.mj_step1, mujoco.mj_step2
+        correction, q_cmd = self._correction, self._q_cmd
+        sensordata, motor_force = data.sensordata, self._motor_force
+        qvel_limb, qpos_limb = self._qvel, self._qpos
+        bad_qacc, bad_ctrl, bad_qvel, bad_qpos = self._bad
+        for step in range(s0, s1):
+            np.add(q_des[step], correction, out=q_cmd)
+            step1(model, data)
+            controller.apply(data, q_cmd, qd_des[step], qdd_des[step])
+            step2(model, data)
+            if bad_qacc.number or bad_ctrl.number or bad_qvel.number or bad_qpos.number:
+                return step
+            sens[step] = sensordata
+            tau_buf[step] = motor_force
+            qvel_buf[step] = qvel_limb
+            q_buf[step] = qpos_limb
+            if ctrl_rec is not None:
+                ctrl_rec[step] = data.ctrl
+        return s1

@@ -34,7 +34,7 @@ from microgait.execution import kernel
 from microgait.execution.collisions import CollisionWatch
 from microgait.execution.feedback import SwingFeedback, rebase
 from microgait.execution.grippers import Event, GripperCycle, GripperEvent, stride_events
-from microgait.execution.kernel import StepLoop
+from microgait.execution.kernel import PythonStepLoop, StepLoop
 from microgait.execution.monitor import GraspMonitor, MonitorSettings, WrenchMonitor
 from microgait.execution.proximity import GripperRanges
 from microgait.execution.recorder import StrideRecorder
@@ -222,16 +222,18 @@ class TrialRunner:
         if self.options.disturbance:
             self._start_disturbances(self.options.disturbance)
         # the compiled 1 kHz loop where it loads (bitwise the same as the Python loop)
-        self._loop = (
-            StepLoop(
-                self.model,
-                self.data,
-                self.controller,
-                self.data.actuator_force[self.index.motor_slice],
-                self.correction,
-            )
-            if self.options.compiled_loop and kernel.available()
-            else None
+        # the compiled 1 kHz loop where it loads, else the Python reference (bitwise equal)
+        loop_kind = (
+            StepLoop if self.options.compiled_loop and kernel.available() else PythonStepLoop
+        )
+        #: the 1 kHz loop (:class:`~microgait.execution.kernel.StepLoop` or its Python
+        #: reference), shared with environments that run the same world
+        self.loop: StepLoop | PythonStepLoop = loop_kind(
+            self.model,
+            self.data,
+            self.controller,
+            self.data.actuator_force[self.index.motor_slice],
+            self.correction,
         )
 
     def _start_disturbances(self, disturbances: Disturbances) -> None:
@@ -436,7 +438,7 @@ class TrialRunner:
         """Run one stride at 1 kHz. Per step only the controller runs in Python; signals
         are copied into per-stride buffers, and monitors, metrics and callbacks work on
         chunks of CHUNK_STEPS steps."""
-        model, data, idx, opts = self.model, self.data, self.index, self.options
+        model, data, opts = self.model, self.data, self.options
         n_steps = int(round(plan.duration_s / self.dt)) + 1
         q_des, qd_des, qdd_des = self._spline(plan, n_steps)
         events = stride_events(plan, self.limb_names, self.dt, n_steps)
@@ -459,25 +461,12 @@ class TrialRunner:
             max(1, int(round(1.0 / (opts.frame_rate_hz * self.dt)))) if opts.frame_callback else 0
         )
         progress_every = int(round(0.1 / self.dt))
-        controller = self.controller
-        step1, step2 = mujoco.mj_step1, mujoco.mj_step2
-        correction, q_cmd = self.correction, self._q_cmd
         sens, tau_buf, qvel_buf, q_buf = rec.sens, rec.tau, rec.qvel, rec.q
         rec.free[:n_steps] = self.grippers.free  # events update it from their step on
-        # views of MjData buffers (they never move): no per-step attribute lookups
-        sensordata, motor_force = data.sensordata, data.actuator_force[idx.motor_slice]
-        qvel_limb, qpos_limb = data.qvel[idx.dof_slice], data.qpos[idx.qpos_slice]
         ctrl_log = opts.ctrl_log
-        # MuJoCo counts bad states and controls; auto-reset is disabled, so any count ends
-        # the trial as diverged at the step it happens (live views of data.warning)
-        bad_qacc, bad_ctrl, bad_qvel, bad_qpos = (
-            data.warning[w] for w in kernel.BAD_STATE_WARNINGS
-        )
         next_event = events[0].step if events else n_steps
-        loop = self._loop
-        ctrl_rec = (
-            np.zeros((n_steps, model.nu)) if loop is not None and ctrl_log is not None else None
-        )
+        loop = self.loop
+        ctrl_rec = np.zeros((n_steps, model.nu)) if ctrl_log is not None else None
         done = 0  # steps of this stride completed
         try:
             s = 0
@@ -495,32 +484,17 @@ class TrialRunner:
                     next_feedback = feedback_steps[fb] if fb < len(feedback_steps) else n_steps
                 # the steps up to the next event, feedback call or chunk end
                 end = min(next_event, next_feedback, n_steps, (s // CHUNK_STEPS + 1) * CHUNK_STEPS)
-                if loop is not None:
-                    reached = loop.run(
-                        s, end, q_des, qd_des, qdd_des, sens, tau_buf, qvel_buf, q_buf, ctrl_rec
-                    )
-                    if ctrl_log is not None and ctrl_rec is not None:
-                        ctrl_log.extend(ctrl_rec[s:reached].copy())
-                    if reached < end:
-                        done = reached + 1
-                        raise _bad_state(data)
-                    done = s = end
-                else:
-                    for step in range(s, end):
-                        np.add(q_des[step], correction, out=q_cmd)
-                        step1(model, data)
-                        controller.apply(data, q_cmd, qd_des[step], qdd_des[step])
-                        step2(model, data)
-                        done = step + 1
-                        if bad_qacc.number or bad_ctrl.number or bad_qvel.number or bad_qpos.number:
-                            raise _bad_state(data)
-                        sens[step] = sensordata
-                        tau_buf[step] = motor_force
-                        qvel_buf[step] = qvel_limb
-                        q_buf[step] = qpos_limb
-                        if ctrl_log is not None:
-                            ctrl_log.append(data.ctrl.copy())
-                    s = end
+                # MuJoCo counts bad states and controls; auto-reset is disabled, so any
+                # count ends the trial as diverged at the step it happens
+                reached = loop.run(
+                    s, end, q_des, qd_des, qdd_des, sens, tau_buf, qvel_buf, q_buf, ctrl_rec
+                )
+                if ctrl_log is not None and ctrl_rec is not None:
+                    ctrl_log.extend(ctrl_rec[s:reached].copy())
+                if reached < end:
+                    done = reached + 1
+                    raise _bad_state(data)
+                done = s = end
                 if done % CHUNK_STEPS == 0 or done == n_steps:
                     self.steps += rec.advance(done)
                     self._chunk(done, contacts, frame_every, progress_every)
