@@ -16,17 +16,13 @@ monitors check the grasps, collisions and Eq. (1) (:mod:`microgait.execution.wre
 
 from __future__ import annotations
 
-import logging
 import time
-from collections.abc import Callable
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import mujoco
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from microgait.constants import TRAVERSAL_M
 from microgait.control.computed_torque import ComputedTorqueController, ControlGains
 from microgait.courses import generate_course
 from microgait.courses.anchors import Anchor
@@ -36,6 +32,12 @@ from microgait.execution.feedback import SwingFeedback, rebase
 from microgait.execution.grippers import Event, GripperCycle, GripperEvent, stride_events
 from microgait.execution.kernel import PythonStepLoop, StepLoop
 from microgait.execution.monitor import GraspMonitor, MonitorSettings, WrenchMonitor
+from microgait.execution.options import (
+    CHUNK_STEPS,
+    SIM_BUDGET_FACTOR,
+    TrialOptions,
+    install_mujoco_warning_hook,
+)
 from microgait.execution.proximity import GripperRanges
 from microgait.execution.recorder import StrideRecorder
 from microgait.execution.result import Outcome, TrialResult, versions
@@ -69,24 +71,16 @@ __all__ = [
     "versions",
 ]
 
+
+def run_trial_job(job: dict[str, Any]) -> dict[str, Any]:
+    """Run a study job (see :func:`microgait.execution.job.run_trial_job`)."""
+    from microgait.execution.job import run_trial_job as run
+
+    return run(job)
+
+
 #: Per limb, its grasp (anchor and measured gripper pose).
 Contacts = dict[str, LimbContact]
-
-#: Steps per monitoring chunk: monitors, callbacks and budgets run once per chunk.
-CHUNK_STEPS = 10
-#: The default simulated-time budget, as a multiple of the trial's planned need.
-SIM_BUDGET_FACTOR = 4.0
-
-
-def install_mujoco_warning_hook() -> None:
-    """Send MuJoCo's warnings to Python logging (not to stdout or MUJOCO_LOG.TXT in the
-    working directory); the trial detects bad states through ``data.warning`` itself.
-    Installed when a :class:`TrialRunner` is created (the hook is process-wide)."""
-    mujoco.set_mju_user_warning(_mujoco_warning)
-
-
-def _mujoco_warning(message: str) -> None:
-    logging.getLogger("microgait.mujoco").debug("MuJoCo: %s", message.strip())
 
 
 class _TrialEnd(Exception):
@@ -106,46 +100,6 @@ def _bad_state(data: mujoco.MjData) -> _TrialEnd:
     return _TrialEnd(
         FailureReason.DIVERGED, f"non-finite or huge state or control at t={data.time:.3f} s"
     )
-
-
-@dataclass
-class TrialOptions:
-    """Budgets and optional outputs of a trial.
-
-    Attributes:
-        wall_time_budget_s: wall-clock budget [s] (None: unlimited); past it -> timeout.
-        sim_time_budget_s: simulated-time budget [s]; past it -> timeout. None: set after
-            the first stride is planned to SIM_BUDGET_FACTOR (4) times the trial's planned
-            need (the first stride's duration times the strides the traversal needs at
-            its advance, or times ``max_strides``).
-        max_strides: stop after this many strides (None: until the traversal is done);
-            such a run ends as ``completed_strides``, not as a traversal.
-        traversal_m: distance the base must advance for success [m].
-        progress: called with (distance_m, stride, sim_time_s) about 10 times per second.
-        frame_callback: called with (model, data) at ``frame_rate_hz`` (video, viewer).
-        record_every: keep a time series every N steps (0: none); see
-            :mod:`microgait.execution.series`.
-        ctrl_log: a list that receives a copy of ``data.ctrl`` after every step (for the
-            replay benchmark; None: nothing is logged).
-        compiled_loop: run the 1 kHz loop compiled (numba) where it loads; False: the
-            Python loop.
-        disturbance: the disturbances W_others to apply (docs/disturbances.md; None:
-            none, and the trial is bitwise the undisturbed one).
-        study_seed: with the course seed, the root of the disturbances' random streams.
-    """
-
-    wall_time_budget_s: float | None = None
-    sim_time_budget_s: float | None = None
-    max_strides: int | None = None
-    traversal_m: float = TRAVERSAL_M
-    progress: Callable[[float, int, float], None] | None = None
-    frame_callback: Callable[[mujoco.MjModel, mujoco.MjData], None] | None = None
-    frame_rate_hz: float = 30.0
-    record_every: int = 0
-    ctrl_log: list | None = None
-    compiled_loop: bool = True
-    disturbance: Disturbances | None = None
-    study_seed: int = 0
 
 
 class TrialRunner:
@@ -674,31 +628,3 @@ def run_trial(
     """Run one 10 m traversal and return its result (failures are results, not errors)."""
     runner = TrialRunner(robot, course_seed, gait, condition, options)
     return runner.run()
-
-
-def run_trial_job(job: dict[str, Any]) -> dict[str, Any]:
-    """Run a study job (a plain dict, see :mod:`microgait.study.jobs`) and return its result.
-
-    The job carries the robot spec as data, the gait parameters, the course seed and the
-    budgets; the result is ``TrialResult.to_dict()``.
-    """
-    from microgait.disturbances import parse_disturbances
-    from microgait.planning.gait import gait_from_dict
-    from microgait.robots.spec import robot_from_dict
-
-    robot = robot_from_dict(job["robot"])
-    gait = gait_from_dict(job["params"])
-    options = TrialOptions(
-        wall_time_budget_s=job.get("wall_time_budget_s"),
-        sim_time_budget_s=job.get("sim_time_budget_s"),
-        max_strides=job.get("max_strides"),
-        traversal_m=float(job.get("traversal_m", TRAVERSAL_M)),
-        disturbance=parse_disturbances(job["disturbance"]) if job.get("disturbance") else None,
-        study_seed=int(job.get("study_seed", 0)),
-    )
-    result = run_trial(
-        robot, int(job["course_seed"]), gait, job.get("condition", "custom"), options
-    )
-    out = result.to_dict()
-    out["robot"] = job.get("robot_name", out["robot"])
-    return out
