@@ -19,6 +19,7 @@ Strategies:
 
 from __future__ import annotations
 
+import importlib.util
 import math
 from collections import Counter
 from collections.abc import Callable, Sequence
@@ -239,12 +240,7 @@ def point_id(index: int) -> str:
 
 def check_extras() -> None:
     """Raise a one-line error when SALib or optuna is missing (the ``search`` extra)."""
-    missing = []
-    for module in ("SALib", "optuna"):
-        try:
-            __import__(module)
-        except ImportError:
-            missing.append(module)
+    missing = [m for m in ("SALib", "optuna") if importlib.util.find_spec(m) is None]
     if missing:
         raise MicrogaitError(
             f"{' and '.join(missing)} not installed: pip install 'microgait[search]'"
