@@ -14,6 +14,9 @@ nav:
   - Study: study.md
   - Cluster: cluster.md
   - Reinforcement learning: rl.md
+  - Your own robot: robots.md
+  - Disturbances: disturbances.md
+  - Design-space search: search.md
   - Performance: performance.md
   - Reliability: reliability.md
   - Decisions: decisions.md
