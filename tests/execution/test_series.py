@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -99,3 +100,28 @@ def test_no_series_unless_recorded() -> None:
     result = runner.run()
     assert result.series is None and runner.series.n_samples == 0
     assert result.outcome == "completed_strides" and result.strides == 0
+
+
+@pytest.mark.slow
+def test_a_seven_joint_robot_records_every_joint_and_keeps_its_own_rail_contacts() -> None:
+    """ypp7: the per-joint signals have 7 columns per limb, and the last link (link7) is a
+    limb body of the collision watch (its contact with its own rail is allowed)."""
+    robot = load_robot("ypp7")
+    runner = TrialRunner(
+        robot, 2, condition_params("baseline"), "baseline",
+        TrialOptions(max_strides=1, record_every=20),
+    )  # fmt: skip
+    result = runner.run()
+    assert result.failure_reason is None, result.failure_detail
+    series = result.series
+    assert series["joint_position"].shape[1] == sum(len(l.joints) for l in robot.limbs) == 28
+    labels = series.flat_columns()
+    assert "joint_position.LF.7" in labels and "joint_torque.RH.7" in labels
+    watch, model = runner.collisions, runner.model
+    link7 = {
+        b for b in range(model.nbody)
+        if (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or "").endswith("_link7")
+    }  # fmt: skip
+    geoms = [g for g in range(model.ngeom) if model.geom_bodyid[g] in link7]
+    assert len(link7) == 4 and geoms
+    assert all(watch.owner[g] >= 0 for g in geoms)  # each belongs to its limb

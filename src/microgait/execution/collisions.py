@@ -57,7 +57,7 @@ class CollisionWatch:
         for k, limb in enumerate(robot.limbs):
             for name in (
                 [f"{limb.name}_mount"]
-                + [f"{limb.name}_link{i}" for i in range(1, 7)]
+                + [f"{limb.name}_link{i}" for i in range(1, len(limb.joints) + 1)]
                 + [f"{limb.name}_gripper"]
             ):
                 b = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)

@@ -61,11 +61,18 @@ class TrialSeries(Mapping[str, np.ndarray]):
         limb_names: the robot's limbs (the column order of the per-limb signals).
     """
 
-    def __init__(self, columns: dict[str, np.ndarray], limb_names: Sequence[str]) -> None:
+    def __init__(
+        self,
+        columns: dict[str, np.ndarray],
+        limb_names: Sequence[str],
+        joints_per_limb: Sequence[int] | None = None,
+    ) -> None:
         self._columns = {name: np.asarray(columns[name]) for name in SIGNALS}
         for array in self._columns.values():
             array.setflags(write=False)
         self.limb_names = list(limb_names)
+        #: per limb, its joint count (the per-joint signals' columns, limb by limb)
+        self.joints_per_limb = list(joints_per_limb or [6] * len(self.limb_names))
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self._columns[name]
@@ -102,7 +109,11 @@ class TrialSeries(Mapping[str, np.ndarray]):
         if shape == "L":
             return list(self.limb_names)
         if shape == "6L":
-            return [f"{limb}.{i}" for limb in self.limb_names for i in range(1, 7)]
+            return [
+                f"{limb}.{i}"
+                for limb, n in zip(self.limb_names, self.joints_per_limb)
+                for i in range(1, n + 1)
+            ]
         if shape == "3":
             return ["x", "y", "z"]
         if shape == "4":
@@ -151,8 +162,11 @@ class TrialSeries(Mapping[str, np.ndarray]):
 class SeriesBuilder:
     """Collects samples during a trial; :meth:`build` turns them into a TrialSeries."""
 
-    def __init__(self, limb_names: Sequence[str]) -> None:
+    def __init__(
+        self, limb_names: Sequence[str], joints_per_limb: Sequence[int] | None = None
+    ) -> None:
         self.limb_names = list(limb_names)
+        self.joints_per_limb = list(joints_per_limb or [6] * len(self.limb_names))
         self._rows: dict[str, list[Any]] = {name: [] for name in SIGNALS}
 
     def __len__(self) -> int:
@@ -168,9 +182,16 @@ class SeriesBuilder:
 
     def build(self) -> TrialSeries:
         n_limbs = len(self.limb_names)
-        widths = {"": (), "3": (3,), "4": (4,), "6": (6,), "L": (n_limbs,), "6L": (6 * n_limbs,)}
+        widths = {
+            "": (),
+            "3": (3,),
+            "4": (4,),
+            "6": (6,),
+            "L": (n_limbs,),
+            "6L": (sum(self.joints_per_limb),),
+        }
         columns = {}
         for name, rows in self._rows.items():
             shape = widths[SIGNALS[name][1]]
             columns[name] = np.array(rows, dtype=float).reshape((len(rows), *shape))
-        return TrialSeries(columns, self.limb_names)
+        return TrialSeries(columns, self.limb_names, self.joints_per_limb)

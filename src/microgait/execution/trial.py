@@ -158,7 +158,7 @@ class TrialRunner:
         self.grippers = GripperCycle(len(robot.limbs))
         self.steps = 0
         self.strides = 0
-        self._series = SeriesBuilder(self.limb_names)
+        self._series = SeriesBuilder(self.limb_names, [len(l.joints) for l in robot.limbs])
         self._built_series: TrialSeries | None = None
         self.x_start = float(self.data.qpos[0])
         self.correction = np.zeros(robot.n_joints)
