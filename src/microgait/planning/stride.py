@@ -45,6 +45,7 @@ from microgait.planning.repair import (
 )
 from microgait.planning.stride_goal import base_pose_from_contacts, grasp_frame
 from microgait.planning.swing import SwingPlan, plan_swing, swing_path_length, swing_path_points
+from microgait.planning.targets import select_targets, valid_assignment
 from microgait.robots.spec import RobotSpec
 
 
@@ -104,26 +105,6 @@ class StridePlan:
 Poses = dict[str, tuple[np.ndarray, np.ndarray]]
 
 
-def select_targets(
-    course: Course, robot: RobotSpec, contacts: dict[str, LimbContact], stride_length_m: float
-) -> dict[str, Anchor]:
-    """Nominal next anchor of every limb: on its side, ahead of its current anchor and not
-    held by another limb, the one nearest to the current anchor's x plus the stride length."""
-    targets = {}
-    held = {c.anchor.id for c in contacts.values()}
-    for limb in robot.limbs:
-        current = contacts[limb.name].anchor
-        # an anchor another limb is holding is not a suitable target
-        ahead = [a for a in course.side(limb.side) if a.pair > current.pair and a.id not in held]
-        if not ahead:
-            raise PlanningFailure(
-                FailureReason.PLANNING, f"limb {limb.name}: no anchor ahead (end of course)"
-            )
-        goal_x = current.position[0] + stride_length_m
-        targets[limb.name] = min(ahead, key=lambda a: abs(a.position[0] - goal_x))
-    return targets
-
-
 #: Clearance the swinging gripper keeps from other handrails (sphere surface to box) [m].
 RAIL_CLEARANCE_M = 0.02
 #: Largest joint change between two planning samples before it counts as a branch switch [rad].
@@ -138,18 +119,6 @@ _CLEARANCE_SAMPLES = 160
 MAX_PLAN_SAMPLES = 20_000
 #: Largest transit lift the planner may use to clear handrails [m].
 MAX_TRANSIT_LIFT_M = 0.35
-
-
-def _valid_assignment(robot: RobotSpec, targets: dict[str, Anchor]) -> bool:
-    """Limbs on one side keep their front-to-back order and never share an anchor."""
-    for side in ("left", "right"):
-        limbs = sorted(
-            (l for l in robot.limbs if l.side == side), key=lambda l: l.mount_position_m[0]
-        )
-        pairs = [targets[l.name].pair for l in limbs]
-        if any(b <= a for a, b in zip(pairs, pairs[1:])):
-            return False
-    return True
 
 
 @dataclass(frozen=True)
@@ -240,7 +209,7 @@ class StridePlanner:
             nominal,
             lambda targets, mods: self._plan_targets(stance, targets, mods),
             alternatives,
-            lambda targets: _valid_assignment(self.robot, targets),
+            lambda targets: valid_assignment(self.robot, targets),
             any_trigger=gait.repair_triggers == "any",
         )
 
