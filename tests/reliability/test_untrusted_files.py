@@ -129,7 +129,7 @@ def test_the_scanner_finds_what_it_looks_for(tmp_path: Path) -> None:
 def test_config_loaders_use_the_safe_parsers() -> None:
     for file, parser in (
         ("study/config.py", "parse_toml"),
-        ("robots/spec.py", "tomllib.loads"),
+        ("robots/config_file.py", "tomllib.loads"),
         ("wrench/stance_file.py", "json.loads"),
     ):
         assert parser in _code_only(PACKAGE / file).replace(" ", ""), file
