@@ -6,6 +6,7 @@ import json
 import time
 from dataclasses import asdict
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import click
 
@@ -17,9 +18,29 @@ from microgait.cli._common import (
 )
 from microgait.errors import ConfigError
 
+if TYPE_CHECKING:
+    from microgait.robots.spec import RobotSpec
+
+
+def _robot_option(flag: str, value: str) -> RobotSpec:
+    """A robot named on the command line: any built-in (``ALL_BUILTIN_ROBOTS``) or a robot
+    TOML file; an unknown name or a bad file is a one-line error naming ``flag``."""
+    from microgait.robots import load_robot
+
+    try:
+        return load_robot(value)
+    except ConfigError as error:
+        raise ConfigError(flag, error.message if error.field == "robot" else str(error)) from None
+
 
 @main.command()
-@click.option("--robot", "robot_name", default="ypp", show_default=True, help="Robot to measure.")
+@click.option(
+    "--robot",
+    "robot_name",
+    default="ypp",
+    show_default=True,
+    help="Robot to measure: a built-in (ypp, rpp, hex6, ypp7) or a robot TOML file.",
+)
 @click.option(
     "--repeats",
     type=click.IntRange(min=1),
@@ -54,12 +75,8 @@ def bench(
 
     A line per stage goes to stderr (with the elapsed time), so logs show progress."""
     from microgait.bench import format_bench, run_bench
-    from microgait.robots import BUILTIN_ROBOTS
 
-    if robot_name not in BUILTIN_ROBOTS:
-        raise ConfigError(
-            "--robot", f"unknown robot {robot_name!r} (one of {', '.join(BUILTIN_ROBOTS)})"
-        )
+    _robot_option("--robot", robot_name)
     start = time.perf_counter()
 
     def log(line: str) -> None:
@@ -96,7 +113,8 @@ def bench(
     "robot_name",
     default="ypp,rpp",
     show_default=True,
-    help="Robot name or TOML file, or several separated by commas (--probes each).",
+    help="Robot: a built-in (ypp, rpp, hex6, ypp7) or a TOML file, or several separated by "
+    "commas (--probes each).",
 )
 @click.option(
     "--workers",
@@ -149,9 +167,10 @@ def probe_monitor(
     external wrenches): agreement, false-safe and false-unsafe rates."""
     from microgait.execution import monitor_probe as mp
     from microgait.planning.gait import GaitParams, gait_from_dict
-    from microgait.robots import load_robot
 
-    robots = [load_robot(name.strip()) for name in robot_name.split(",") if name.strip()]
+    robots = [
+        _robot_option("--robot", name.strip()) for name in robot_name.split(",") if name.strip()
+    ]
     if not robots:
         raise ConfigError("--robot", "names no robot")
     gait = gait_from_dict(_parse_set(overrides)) if overrides else GaitParams()
@@ -196,7 +215,7 @@ def probe_monitor(
         )
     else:
         click.echo(
-            f"monitor: {settings.contact_model}; for 2/3/4 grasps: patch moment "
+            f"monitor: {settings.contact_model}; for 2/3/4+ grasps: patch moment "
             f"{triple(settings.patch_moment_nm)} N m, force derating "
             f"{triple(settings.force_derating)}, torque derating "
             f"{triple(settings.torque_derating)}; threshold {settings.threshold_n:g} N"

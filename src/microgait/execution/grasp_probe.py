@@ -1,7 +1,8 @@
 """Measure a gripper's grasp capacity in simulation (a slow pull along the normal).
 
-A single gripper, carried by a body with the mass of the limb's distal part (wrist
-actuators and link 3), is adhered to a flat rail and pulled along the contact normal
+A single gripper, carried by a body with the mass of the limb's distal part (the last
+link and the joints that carry it: the wrist actuators and link 3 of the paper's limb,
+:func:`distal_mass_kg`), is adhered to a flat rail and pulled along the contact normal
 with a slowly rising force until it lets go. A nearly massless gripper under-reports
 the capacity (the soft-contact solver needs some inertia behind the contact), so the
 carrier mass is part of the probe; see docs/decisions.md.
@@ -22,7 +23,7 @@ from microgait.robots.mjcf import (
     gripper_body_name,
     set_physics_options,
 )
-from microgait.robots.spec import RobotSpec
+from microgait.robots.spec import LimbSpec, RobotSpec
 
 #: Lift of the gripper (from its rest height) that counts as "let go" [m].
 RELEASE_LIFT_M = 0.01
@@ -44,6 +45,16 @@ class PullResult:
     hold_creep_m: float
 
 
+def distal_mass_kg(limb: LimbSpec) -> float:
+    """Mass behind the gripper [kg]: the last link and the joints that carry it (those
+    after the joint that carries the link before it; the paper's limb: the three wrist
+    joints and link 3). A one-link limb's whole chain is distal."""
+    carriers = limb.link_carriers
+    first = carriers[-2] if len(carriers) > 1 else 0  # 1-based: joints after it, 0-based
+    joints = sum(j.mass_kg for j in limb.joints[first:])
+    return joints + limb.link_density_kg_m * limb.link_lengths_m[-1]
+
+
 def _probe_model(robot: RobotSpec) -> tuple[mujoco.MjModel, int]:
     limb = robot.limbs[0]
     spec = mujoco.MjSpec()
@@ -63,9 +74,7 @@ def _probe_model(robot: RobotSpec) -> tuple[mujoco.MjModel, int]:
         name="carrier", pos=[0, 0, robot.gripper.sphere_radius_m - _PRELOAD_M]
     )
     carrier.add_freejoint()
-    distal_mass = (
-        sum(j.mass_kg for j in limb.joints[3:]) + limb.link_density_kg_m * limb.link_lengths_m[2]
-    )
+    distal_mass = distal_mass_kg(limb)
     carrier.explicitinertial = True
     carrier.mass = distal_mass
     carrier.inertia = [0.4 * distal_mass * 0.04**2] * 3

@@ -46,6 +46,7 @@ __all__ = [
     "PlanRecorder",
     "RecordedStride",
     "plan_document",
+    "plan_joint_names",
     "plan_schema",
     "stride_dict",
     "write_plan",
@@ -183,8 +184,16 @@ def _swing(swing: SwingPlan, start_s: float, end_s: float) -> dict[str, Any]:
     }
 
 
+def plan_joint_names(robot: RobotSpec) -> list[str]:
+    """Names of the robot's joints in the plan's ``q_rad`` column order (each limb's own
+    joint count, limbs in spec order), e.g. ``LF_j1 ... LF_j7`` for a 7-joint limb."""
+    return [
+        joint_name(limb.name, i) for limb in robot.limbs for i in range(1, len(limb.joints) + 1)
+    ]
+
+
 def _joint_trajectory(
-    plan: StridePlan, limb_names: Sequence[str], rate_hz: float
+    plan: StridePlan, joint_names: Sequence[str], rate_hz: float
 ) -> dict[str, Any]:
     duration = plan.duration_s
     n = int(np.floor(duration * rate_hz + 1e-9)) + 1
@@ -194,7 +203,7 @@ def _joint_trajectory(
     spline = CubicSpline(plan.times, plan.q, axis=0, bc_type="clamped")
     return {
         "rate_hz": float(rate_hz),
-        "joint_names": [joint_name(limb, i) for limb in limb_names for i in range(1, 7)],
+        "joint_names": list(joint_names),
         "t_s": _vector(t),
         "q_rad": [_vector(row) for row in spline(t)],
         "qd_rad_s": [_vector(row) for row in spline(t, 1)],
@@ -205,10 +214,12 @@ def stride_dict(
     recorded: RecordedStride,
     index: int,
     completed: bool,
-    limb_names: Sequence[str],
+    joint_names: Sequence[str],
     rate_hz: float = JOINT_RATE_HZ,
 ) -> dict[str, Any]:
-    """One stride of the document (see the module docstring and the schema)."""
+    """One stride of the document (see the module docstring and the schema);
+    ``joint_names`` name the columns of the plan's joint trajectory
+    (:func:`plan_joint_names`)."""
     plan = recorded.plan
     schedule = plan.schedule
     targets = {
@@ -240,7 +251,7 @@ def stride_dict(
         "nominal_failure": plan.nominal_failure,
         "base_trajectory": _base_trajectory(plan),
         "swings": swings,
-        "joint_trajectory": _joint_trajectory(plan, limb_names, rate_hz),
+        "joint_trajectory": _joint_trajectory(plan, joint_names, rate_hz),
     }
 
 
@@ -261,6 +272,7 @@ def plan_document(
             others (at most one, the stride a failure cut short) have ``completed`` false.
     """
     limbs = robot.limb_names
+    joints = plan_joint_names(robot)
     return {
         "format": PLAN_FORMAT,
         "version": PLAN_VERSION,
@@ -273,7 +285,7 @@ def plan_document(
         "frames": dict(FRAMES),
         "units": dict(UNITS),
         "strides": [
-            stride_dict(s, i, i < completed_strides, limbs, rate_hz) for i, s in enumerate(strides)
+            stride_dict(s, i, i < completed_strides, joints, rate_hz) for i, s in enumerate(strides)
         ],
     }
 

@@ -1,7 +1,13 @@
-"""Robot models: validated specs, the built-in quadrupeds, MJCF generation (their
-kinematics: :mod:`microgait.kinematics`)."""
+"""Robot models: validated specs, the built-in robots (the paper's quadrupeds and the
+other morphologies), MJCF generation (their kinematics: :mod:`microgait.kinematics`)."""
 
-from microgait.robots.builtin import BUILTIN_ROBOTS, builtin_path, load_robot
+from microgait.robots.builtin import (
+    ALL_BUILTIN_ROBOTS,
+    BUILTIN_ROBOTS,
+    MORPHOLOGY_ROBOTS,
+    builtin_path,
+    load_robot,
+)
 from microgait.robots.spec import (
     BaseSpec,
     GripperSpec,
@@ -13,7 +19,9 @@ from microgait.robots.spec import (
 )
 
 __all__ = [
+    "ALL_BUILTIN_ROBOTS",
     "BUILTIN_ROBOTS",
+    "MORPHOLOGY_ROBOTS",
     "BaseSpec",
     "GripperSpec",
     "JointSpec",
