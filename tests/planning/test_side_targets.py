@@ -11,10 +11,11 @@ import numpy as np
 import pytest
 
 from microgait.courses.handrails import generate_course
+from microgait.envs.reference import PlannedStride
 from microgait.execution.scene import initial_stance
 from microgait.execution.trial import TrialRunner
 from microgait.planning.gait import condition_params
-from microgait.planning.stride import LimbContact, StanceState, StridePlan, StridePlanner
+from microgait.planning.stride import LimbContact, StridePlanner
 from microgait.planning.targets import (
     MIN_NEIGHBOUR_PAIR_GAP,
     select_targets,
@@ -76,17 +77,6 @@ def test_two_limbs_a_side_keep_the_per_limb_rule(robot_name: str) -> None:
         held = targets
 
 
-def _end_stance(plan: StridePlan, names: tuple[str, ...]) -> StanceState:
-    """Where the next stride starts had this one been executed as planned."""
-    base = plan.base.sample(np.array([plan.duration_s]))
-    contacts = {}
-    for name in names:
-        swing = plan.swings[name]
-        end = swing.sample(np.array([swing.swing_duration_s]))
-        contacts[name] = LimbContact(plan.targets[name], end.positions[0], end.rotations[0])
-    return StanceState(base.positions[0], base.rotations[0], contacts, plan.q[-1].copy())
-
-
 @pytest.mark.slow
 def test_hex6_plans_course_2_past_the_stride_that_self_collided() -> None:
     """Course 2, opt baseline: with the per-limb rule the third stride (L1 on pair 7, L2 on
@@ -101,5 +91,5 @@ def test_hex6_plans_course_2_past_the_stride_that_self_collided() -> None:
         for side in ("left", "right"):
             pairs = [plan.targets[l.name].pair for l in side_limbs(robot, side)]
             assert min(np.diff(pairs)) >= MIN_NEIGHBOUR_PAIR_GAP
-        stance = _end_stance(plan, robot.limb_names)
+        stance = PlannedStride(plan, robot.limb_names, 0.01).end  # as planned
     assert {n: c.anchor.pair for n, c in stance.contacts.items()}["L1"] == 10
