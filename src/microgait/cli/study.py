@@ -25,15 +25,25 @@ from microgait.errors import ConfigError
     help="Study TOML file (default: the paper's study).",
 )
 @click.option(
-    "--quick", is_flag=True, help="A small study (2 courses, both robots, all conditions, 2 m)."
+    "--quick",
+    is_flag=True,
+    help="A small study (2 courses, ypp and rpp unless --robots, every condition that "
+    "applies to all its robots, 2 m).",
 )
-@click.option("--robots", default=None, help="Comma-separated robots, e.g. ypp,rpp.")
+@click.option(
+    "--robots",
+    default=None,
+    help="Comma-separated robots: built-ins (ypp, rpp, hex6, ypp7) or robot TOML files, "
+    "e.g. ypp,rpp,hex6,ypp7. Without conditions of its own a study runs those that apply "
+    "to every robot.",
+)
 @click.option(
     "--conditions",
     default=None,
     cls=_LazyHelpOption,
     help_text=lambda: (
-        f"Comma-separated conditions, e.g. baseline,speed-slow (of {_condition_names()})."
+        f"Comma-separated conditions, e.g. baseline,speed-slow (of {_condition_names()}; "
+        "each must apply to every robot)."
     ),
 )
 @click.option("--courses", default=None, help="Half-open range of course seeds A:B, e.g. 0:100.")
@@ -198,7 +208,10 @@ def study(
 
 @main.command()
 @click.option(
-    "--robot", "robot_name", required=True, help="Built-in robot (ypp, rpp) or a robot TOML file."
+    "--robot",
+    "robot_name",
+    required=True,
+    help="Built-in robot (ypp, rpp, hex6, ypp7) or a robot TOML file.",
 )
 @click.option(
     "--condition",
@@ -258,10 +271,17 @@ def robustness(
     """Success rate and failure reasons of ROBOT's CONDITION against disturbance level
     (a study: level 0 undisturbed, each other level a condition)."""
     from microgait import api
+    from microgait.cli.tools import _robot_option
+    from microgait.planning.gait import check_condition
     from microgait.study.config import Condition, parse_course_range
     from microgait.study.robustness import parse_levels, robustness_study
     from microgait.study.runner import run_study
 
+    spec = _robot_option("--robot", robot_name)
+    try:
+        check_condition(condition, len(spec.limbs), repr(spec.name))
+    except ConfigError as error:
+        raise ConfigError("--condition", error.message) from None
     template = None
     if disturbance is not None:
         from microgait.disturbances import load_disturbances

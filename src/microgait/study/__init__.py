@@ -1,6 +1,8 @@
 """The design study: robots × gait conditions × courses, run, recorded, compared, reported.
 
-Modules, in data-flow order: ``config`` (study definition as data), ``jobs`` (expansion
+Modules, in data-flow order: ``config`` (study definition as data: reading and changing
+it; ``definition`` the dataclasses, ``config_fields`` the field checks, ``conditions`` the
+conditions and which apply to which robots), ``jobs`` (expansion
 into trial jobs, content-hash keys, seeds), ``results`` (the result record), ``executors``
 (where trials run), ``ledger`` (SQLite record of finished trials), ``runner`` (the
 campaign), ``stats`` (paired t-tests), ``corrections`` (Holm, Benjamini–Hochberg),
