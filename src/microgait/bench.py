@@ -1,7 +1,8 @@
 """``microgait bench``: where a trial's time goes, measured side by side in one run.
 
-Figures (medians over repeats, with min/max); every ratio is taken within one repeat, from
-figures measured interleaved, so the machine's drifting speed cancels:
+Any robot (``--robot``: a built-in or a robot TOML file). Figures (medians over repeats,
+with min/max); every ratio is taken within one repeat, from figures measured
+interleaved, so the machine's drifting speed cancels:
 
 * ``bare_step_us`` — ``mj_step`` of the walking scene replaying a recorded trial's controls
   (grippers attached, contacts and sensors as in the trial);
@@ -12,8 +13,8 @@ figures measured interleaved, so the machine's drifting speed cancels:
 * ``trial_step_us`` — a trial's wall time per simulated step (planning, IK, control,
   monitors, metrics included); ``overhead_ratio`` = trial / bare, ``floor_ratio`` = trial /
   physics;
-* ``plan_stride_ms`` — planning one stride (all layers, the 24 opt orders scored);
-  ``score_orders_ms`` — the scoring of the 24 orders alone; ``planning_share`` — planning's
+* ``plan_stride_ms`` — planning one stride (all layers, the opt orders scored: the 24 of
+  a quadruped, the beam search's of a hexapod); ``score_orders_ms`` — that scoring alone; ``planning_share`` — planning's
   share of the trial's wall time;
 * ``trials_per_core_hour`` — 10 m trials per core-hour at the measured trial speed;
 * ``parallel_efficiency`` — throughput of 2 worker processes over twice that of 1 (warm
