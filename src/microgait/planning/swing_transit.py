@@ -1,0 +1,152 @@
+"""The σ3 pure-transit curve of a swing, its u-derivatives, arc length and peak rate.
+
+In its path parameter ``u ∈ [0, 1]``:
+
+.. math::
+
+    R(u) = \\mathrm{slerp}(R_s, R_t, u) = R_s \\exp(u [v]_\\times), \\quad
+    v = \\log(R_s^\\top R_t)
+
+    p(u) = p_s + u (p_t - p_s) + R(u)\\, o(u), \\quad
+    o(u) = (0, 0, c + 4 h u (1 - u))
+
+the straight line ``T_naive`` composed with the reference transform ``T_ref`` that
+interpolates the current to the target contact pose with the clearance offset (plus a
+lift ``h``, zero at both ends) along its own z-axis. It starts exactly at the retreat end
+and ends exactly at the approach start.
+
+``c`` is the clearance, ``h`` the lift; ``p_s``, ``R_s`` and ``p_t``, ``R_t`` are the
+current and target grasp poses.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import minimize_scalar
+from scipy.spatial.transform import Rotation
+
+from microgait.kinematics.rotation import rotvec_exp
+from microgait.planning.swing_stages import quintic_rest_to_rest
+
+FloatArray = NDArray[np.float64]
+
+LIFT_PROFILE_PEAK = 4.0
+"""The lift is h · 4u(1 − u): its peak, at u = 1/2, is exactly h [-]."""
+
+_TRANSIT_QUADRATURE_PANELS = 16
+"""Panels of the composite Gauss–Legendre rule for the transit arc length."""
+_TRANSIT_QUADRATURE_NODES = 5
+"""Gauss–Legendre nodes per panel (exact for degree-9 polynomials)."""
+_PEAK_SEARCH_SAMPLES = 257
+"""Grid of τ on which the transit's fastest instant is bracketed before refinement."""
+_PEAK_SEARCH_XATOL = 1e-10
+"""Absolute τ tolerance of the bounded refinement of the transit peak speed [-]."""
+
+
+class TransitCurve:
+    """The σ3 curve ``p(u)``, ``R(u)`` and its u-derivatives (see the module docstring)."""
+
+    def __init__(
+        self,
+        p_start: FloatArray,
+        R_start: FloatArray,
+        p_target: FloatArray,
+        R_target: FloatArray,
+        clearance_m: float,
+        lift_m: float,
+    ) -> None:
+        rotations = Rotation.from_matrix(np.stack([R_start, R_target]))
+        self.p_start = p_start
+        self.R_start = R_start
+        self.delta = p_target - p_start
+        self.clearance_m = clearance_m
+        self.lift_m = lift_m
+        # the slerp R(u) = R_s exp(u [v]x), evaluated by Rodrigues' formula
+        self.rotvec_body = (rotations[0].inv() * rotations[1]).as_rotvec()
+        self.rotvec_world = R_start @ self.rotvec_body
+
+    def evaluate(self, u: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """Curve at path parameters ``u`` (n,).
+
+        .. math::
+
+            p' = \\Delta + R (v \\times o + o'), \\quad
+            p'' = R \\left(v \\times (v \\times o) + 2 v \\times o' + o''\\right)
+
+        Returns:
+            positions (n, 3) [m], rotations (n, 3, 3), dp/du (n, 3) [m] and
+            d²p/du² (n, 3) [m].
+        """
+        n = u.shape[0]
+        rotations = self.R_start @ rotvec_exp(self.rotvec_body, u)
+        offset = np.zeros((n, 3))
+        offset[:, 2] = self.clearance_m + LIFT_PROFILE_PEAK * self.lift_m * u * (1.0 - u)
+        offset_du = np.zeros((n, 3))
+        offset_du[:, 2] = LIFT_PROFILE_PEAK * self.lift_m * (1.0 - 2.0 * u)
+        offset_du2 = np.zeros((n, 3))
+        offset_du2[:, 2] = -2.0 * LIFT_PROFILE_PEAK * self.lift_m
+        v = self.rotvec_body
+        v_cross_offset = np.cross(v, offset)
+        first_body = v_cross_offset + offset_du
+        second_body = np.cross(v, v_cross_offset) + 2.0 * np.cross(v, offset_du) + offset_du2
+        positions = (
+            self.p_start + u[:, None] * self.delta + np.einsum("nij,nj->ni", rotations, offset)
+        )
+        dp_du = self.delta + np.einsum("nij,nj->ni", rotations, first_body)
+        d2p_du2 = np.einsum("nij,nj->ni", rotations, second_body)
+        return positions, rotations, dp_du, d2p_du2
+
+    def dp_du(self, u: FloatArray) -> FloatArray:
+        """dp/du (n, 3) [m] at path parameters ``u`` (n,), as in :meth:`evaluate` but
+        rotating vectors by Rodrigues' formula instead of building rotation matrices:
+        the length and peak-rate searches call it dozens of times per swing."""
+        v = self.rotvec_body
+        lift = LIFT_PROFILE_PEAK * self.lift_m
+        oz = self.clearance_m + lift * u * (1.0 - u)
+        # body-frame v x o + o' with o = (0, 0, oz), o' = (0, 0, doz/du)
+        w = np.empty((u.shape[0], 3))
+        w[:, 0] = v[1] * oz
+        w[:, 1] = -v[0] * oz
+        w[:, 2] = lift * (1.0 - 2.0 * u)
+        angle = float(np.linalg.norm(v))
+        if angle > 0.0:
+            k = v / angle
+            theta = u * angle
+            c, s_ = np.cos(theta), np.sin(theta)
+            k_dot_w = w @ k
+            k_cross_w = np.empty_like(w)
+            k_cross_w[:, 0] = k[1] * w[:, 2] - k[2] * w[:, 1]
+            k_cross_w[:, 1] = k[2] * w[:, 0] - k[0] * w[:, 2]
+            k_cross_w[:, 2] = k[0] * w[:, 1] - k[1] * w[:, 0]
+            w = w * c[:, None] + k_cross_w * s_[:, None] + np.outer(k_dot_w * (1.0 - c), k)
+        return self.delta + w @ self.R_start.T
+
+    def length_m(self) -> float:
+        """Arc length ``∫₀¹ |p'(u)| du`` by composite Gauss–Legendre quadrature [m]."""
+        nodes, weights = np.polynomial.legendre.leggauss(_TRANSIT_QUADRATURE_NODES)
+        width = 1.0 / _TRANSIT_QUADRATURE_PANELS
+        left = np.arange(_TRANSIT_QUADRATURE_PANELS) * width
+        u = (left[:, None] + 0.5 * width * (nodes[None, :] + 1.0)).ravel()
+        w = np.tile(0.5 * width * weights, _TRANSIT_QUADRATURE_PANELS)
+        return float(w @ np.linalg.norm(self.dp_du(u), axis=1))
+
+    def peak_rate(self) -> float:
+        """``max_τ |p'(u(τ))| du/dτ`` [m]: the peak speed times the transit duration."""
+
+        def rate(tau: FloatArray) -> FloatArray:
+            u, du, _ = quintic_rest_to_rest(tau)
+            return np.linalg.norm(self.dp_du(u), axis=1) * du
+
+        grid = np.linspace(0.0, 1.0, _PEAK_SEARCH_SAMPLES)
+        values = rate(grid)
+        best = int(np.argmax(values))
+        lower = grid[max(best - 1, 0)]
+        upper = grid[min(best + 1, grid.size - 1)]
+        refined = minimize_scalar(
+            lambda tau: -float(rate(np.array([tau]))[0]),
+            bounds=(lower, upper),
+            method="bounded",
+            options={"xatol": _PEAK_SEARCH_XATOL},
+        )
+        return max(float(values[best]), -float(refined.fun))
