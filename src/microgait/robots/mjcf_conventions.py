@@ -25,7 +25,7 @@ GRIPPER_BODY_CONTYPE, GRIPPER_BODY_CONAFFINITY = 1 | BODY_BIT, 2 | BODY_BIT
 #: Body geoms: touch other body geoms, grippers (their contype has BODY_BIT) and rails.
 BODY_CONTYPE, BODY_CONAFFINITY = BODY_BIT, BODY_BIT | 2
 #: Motor-ball and link-3 capsule radii as fractions (as the planner's capsule model,
-#: :mod:`microgait.planning.collision`, so predictor and physics use the same shapes).
+#: :mod:`microgait.planning.capsules`, so predictor and physics use the same shapes).
 MOTOR_BALL_SCALE = 0.8
 LINK3_RADIUS_SCALE = 0.6
 
