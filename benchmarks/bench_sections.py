@@ -34,7 +34,7 @@ PARTS = [  # (object attribute path, method, label); nested labels are parts of 
     ("@trial", "rebase", "  re-grasp rebasing"),
     ("", "_spline", "joint splines"),
     ("recorder", "flush", "metrics flush"),
-    ("loop", "run", "compiled 1 kHz loop"),
+    ("loop", "run_watched", "compiled 1 kHz loop"),
 ]
 
 

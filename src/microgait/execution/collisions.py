@@ -77,12 +77,22 @@ class CollisionWatch:
         ]
         #: per limb, the anchor ids whose rails it may touch (set by the trial)
         self.allowed: list[set[int]] = [set() for _ in robot.limbs]
+        #: the same as a (n_limbs, n_anchor_ids) table, for the compiled loop's copy of
+        #: the check (:func:`microgait.execution._jit_loop.chunk_is_quiet`)
+        self.allowed_table = np.zeros(
+            (len(robot.limbs), max(int(rail_anchor.max()) + 1, 1)), dtype=bool
+        )
         #: whether the body collides at all (``limb_collisions``); else only grippers do
         self.enabled = bool(np.any(model.geom_contype & BODY_BIT))
 
     def allow(self, limb: int, anchor_ids: set[int]) -> None:
         """The rails limb ``limb`` may touch from now on (held, left, or targeted)."""
         self.allowed[limb] = set(anchor_ids)
+        row = self.allowed_table[limb]
+        row[:] = False
+        for a in anchor_ids:
+            if 0 <= a < len(row):  # a rail-less anchor id has no geom to touch
+                row[a] = True
 
     def check(self, data: mujoco.MjData) -> Collision | None:
         """The first forbidden touching contact of ``data``'s contact list, or None."""

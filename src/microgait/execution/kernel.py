@@ -29,6 +29,8 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from microgait.execution import _quiet_layout
+
 log = logging.getLogger(__name__)
 
 #: MuJoCo's counters of a bad state or control: any rise ends the trial as diverged
@@ -96,16 +98,36 @@ def _struct(name: str, structs: dict, n_fields: int) -> type:
 
 
 @functools.cache
-def warning_offset() -> int:
-    """Byte offset of ``mjData.warning`` (the bad-state counters), from MuJoCo's own
-    introspection of its headers, checked against a live MjData."""
+def data_offset(field: str) -> int:
+    """Byte offset of ``mjData.<field>``, from MuJoCo's own introspection of its headers."""
     from mujoco.introspect import structs as introspect
 
     structs = introspect.STRUCTS
     names = [f.name for f in structs["mjData"].fields]
-    k = names.index("warning")
-    prefix = _struct("mjData", structs, k + 1)
-    offset = prefix.warning.offset  # type: ignore[attr-defined]  # a generated ctypes field
+    prefix = _struct("mjData", structs, names.index(field) + 1)
+    return int(getattr(prefix, field).offset)
+
+
+@functools.cache
+def contact_layout() -> tuple[int, int, int]:
+    """``sizeof(mjContact)`` and the byte offsets of its ``dist`` and ``geom`` fields."""
+    from mujoco.introspect import structs as introspect
+
+    structs = introspect.STRUCTS
+    layout = _struct("mjContact", structs, len(structs["mjContact"].fields))
+    return ctypes.sizeof(layout), layout.dist.offset, layout.geom.offset  # type: ignore[attr-defined]
+
+
+def data_view(data: mujoco.MjData, field: str, ctype: Any, n: int = 1) -> np.ndarray:
+    """A numpy view of ``n`` values of ``mjData.<field>`` (valid while ``data`` lives)."""
+    return np.ctypeslib.as_array((ctype * n).from_address(data._address + data_offset(field)))
+
+
+@functools.cache
+def warning_offset() -> int:
+    """Byte offset of ``mjData.warning`` (the bad-state counters), from MuJoCo's own
+    introspection of its headers, checked against a live MjData."""
+    offset = data_offset("warning")
     # check: counters written through the bindings read back at the offset
     model = mujoco.MjModel.from_xml_string("<mujoco/>")
     data = mujoco.MjData(model)
@@ -119,6 +141,37 @@ def warning_offset() -> int:
     if not ok:
         raise OSError("mjData.warning is not where MuJoCo's introspection puts it")
     return offset
+
+
+def idle_quiet() -> tuple:
+    """A tuple of the loop's ``quiet`` types with the fast path off (``F_WATCH`` 0), for
+    callers that step without monitors (the environments, the warm-up)."""
+    f64, i64 = np.zeros(1), np.zeros(1, dtype=np.int64)
+    flags = np.zeros(_quiet_layout.N_FLAGS, dtype=np.int64)
+    flags[_quiet_layout.F_CHUNK] = 1
+    return (
+        flags,
+        np.zeros(_quiet_layout.N_PARAMS),
+        i64,
+        np.zeros(1, dtype=bool),
+        i64,
+        np.zeros(_quiet_layout.N_BOUND),
+        i64,
+        i64,
+        np.zeros((1, 1), dtype=bool),
+        f64,
+        np.zeros(1, dtype=np.int32),
+        i64,
+        np.zeros(1, dtype=np.int32),
+        0,
+        f64,
+        f64,
+        f64,
+        f64,
+        f64,
+        i64,
+        np.zeros((1, 6)),
+    )
 
 
 def _build() -> Any:
@@ -155,6 +208,7 @@ def _warm(fn: Any) -> None:
         (0, 0, 0, 0, 0),
         (1.0, 1.0, v, v, v, v, v, v, v, 0, 0),
         (np.zeros(4, dtype=np.intc), np.zeros(1, dtype=np.int64), v, v, v),
+        idle_quiet(),
     )
 
 
@@ -233,6 +287,7 @@ class StepLoop:
         self._watch = (warning, bad, data.sensordata, motor_force, data.ctrl)
         self._owners = (model, data, controller, law)  # the raw addresses' owners stay alive
         self._no_ctrl = np.zeros((0, model.nu))
+        self._idle = idle_quiet()
 
     def run(
         self,
@@ -248,7 +303,31 @@ class StepLoop:
         ctrl_rec: np.ndarray | None = None,
     ) -> int:
         """Steps ``s0 .. s1-1``; returns ``s1``, or the step whose state went bad."""
-        return self._fn(
+        step, _ = self.run_watched(
+            s0, s1, q_des, qd_des, qdd_des, sens, tau_buf, qvel_buf, q_buf, ctrl_rec, self._idle
+        )
+        return step
+
+    def run_watched(
+        self,
+        s0: int,
+        s1: int,
+        q_des: np.ndarray,
+        qd_des: np.ndarray,
+        qdd_des: np.ndarray,
+        sens: np.ndarray,
+        tau_buf: np.ndarray,
+        qvel_buf: np.ndarray,
+        q_buf: np.ndarray,
+        ctrl_rec: np.ndarray | None,
+        quiet: tuple,
+    ) -> tuple[int, int]:
+        """Steps ``s0 .. s1-1``, settling the quiet monitoring chunks on the way
+        (:mod:`microgait.execution.quiet_chunks`); returns ``(step, status)``: ``(s1,
+        0)``, ``(s, 1)`` for a step whose state went bad, ``(b, 2)`` for a chunk end the
+        trial's monitors must look at; every other chunk end up to ``step`` was proven
+        quiet."""
+        step, status = self._fn(
             s0,
             s1,
             (q_des, qd_des, qdd_des),
@@ -256,7 +335,9 @@ class StepLoop:
             self._mj,
             self._law,
             self._watch,
+            quiet,
         )
+        return int(step), int(status)
 
 
 class PythonStepLoop:
@@ -318,3 +399,29 @@ class PythonStepLoop:
             if ctrl_rec is not None:
                 ctrl_rec[step] = data.ctrl
         return s1
+
+    def run_watched(
+        self,
+        s0: int,
+        s1: int,
+        q_des: np.ndarray,
+        qd_des: np.ndarray,
+        qdd_des: np.ndarray,
+        sens: np.ndarray,
+        tau_buf: np.ndarray,
+        qvel_buf: np.ndarray,
+        q_buf: np.ndarray,
+        ctrl_rec: np.ndarray | None,
+        quiet: tuple,
+    ) -> tuple[int, int]:
+        """As :meth:`StepLoop.run_watched`, proving no chunk quiet: it stops at the first
+        chunk end up to ``s1`` with status 2 (the reference the fast path is tested
+        against)."""
+        chunk = int(quiet[0][_quiet_layout.F_CHUNK])
+        end = min(s1, (s0 // chunk + 1) * chunk)
+        reached = self.run(
+            s0, end, q_des, qd_des, qdd_des, sens, tau_buf, qvel_buf, q_buf, ctrl_rec
+        )
+        if reached < end:
+            return reached, 1
+        return end, 2 if end % chunk == 0 else 0

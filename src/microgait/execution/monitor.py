@@ -29,7 +29,7 @@ Either condition pauses the task: the trial ends with ``grasp_lost`` or
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -374,6 +374,30 @@ class WrenchMonitor:
             ((w[i] - w0[i]) * inv_l) ** 2 for i in range(3, 6)
         )
         return self.last_margin - math.sqrt(d)
+
+    def bound_state(self, limb_names: Sequence[str], out: np.ndarray, codes: np.ndarray) -> None:
+        """What :meth:`lower_bound` reads, for the compiled loop's copy of it
+        (:func:`microgait.execution._jit_loop.chunk_is_quiet`).
+
+        Args:
+            limb_names: the robot's limbs in spec order.
+            out: (14,) float: valid (1.0 when a set is built and queried in this
+                stance), the reference point (3), the last wrench queried (6), its margin
+                and 1 / the set's characteristic length; entries 12-13 are the caller's.
+            codes: (n_limbs,) int: the built stance key per limb (0 absent, 1 touching
+                and not engaged, 2 engaged).
+        """
+        codes[:] = 0
+        if self._set is None or self._last_wrench is None or self._key is None:
+            out[0] = 0.0
+            return
+        for name, engaged in self._key:
+            codes[list(limb_names).index(name)] = 2 if engaged else 1
+        out[0] = 1.0
+        out[1:4] = self._reference
+        out[4:10] = self._last_wrench
+        out[10] = self.last_margin
+        out[11] = 1.0 / self._set.characteristic_length_m
 
     def infeasible(self, margin: float) -> bool:
         """The residual (distance outside the set, ``-margin``) exceeds the threshold."""

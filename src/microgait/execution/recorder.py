@@ -74,6 +74,23 @@ class StrideRecorder:
         self.checked = done
         return lo
 
+    @property
+    def history_rows(self) -> int:
+        """The most momentum rows kept from earlier strides."""
+        return self._keep
+
+    @property
+    def history(self) -> np.ndarray:
+        """(n, 6) momenta of the last steps of earlier strides, oldest first (read only)."""
+        view = self._history.view()
+        view.flags.writeable = False
+        return view
+
+    def mark_checked(self, upto: int) -> None:
+        """Steps up to ``upto`` count as seen by the monitors (the compiled loop proved
+        their chunks quiet); an earlier mark changes nothing."""
+        self.checked = max(self.checked, upto)
+
     # -- views -------------------------------------------------------------------------
     def touch(self, lo: int, hi: int) -> np.ndarray:
         return self.sens[lo:hi, self.index.touch_adr]

@@ -39,6 +39,7 @@ from microgait.execution.options import (
     install_mujoco_warning_hook,
 )
 from microgait.execution.proximity import GripperRanges
+from microgait.execution.quiet_chunks import WALL_CLOCK_CHUNKS, QuietChunks
 from microgait.execution.recorder import StrideRecorder
 from microgait.execution.result import Outcome, TrialResult, versions
 from microgait.execution.scene import Scene, build_scene
@@ -188,6 +189,30 @@ class TrialRunner:
             self.controller,
             self.data.actuator_force[self.index.motor_slice],
             self.correction,
+        )
+        opts = self.options
+        #: steps between progress reports and budget checks (0.1 s)
+        self.progress_steps = int(round(0.1 / self.dt))
+        #: what the compiled loop reads to settle quiet chunks itself
+        self.quiet = QuietChunks(
+            self.model,
+            self.data,
+            self.index,
+            self.recorder,
+            self.collisions,
+            self.grippers.stance,
+            self.x_start,
+            opts.traversal_m,
+            CHUNK_STEPS,
+            self.progress_steps
+            if opts.progress
+            else WALL_CLOCK_CHUNKS * CHUNK_STEPS
+            if opts.wall_time_budget_s is not None
+            else 0,
+            enabled=loop_kind is StepLoop
+            and self.disturbance is None
+            and not opts.record_every
+            and opts.frame_callback is None,
         )
 
     def _start_disturbances(self, disturbances: Disturbances) -> None:
@@ -410,16 +435,17 @@ class TrialRunner:
             self.metrics.add_configuration_score(score, t1 - t0)
         rec = self.recorder
         rec.start_stride(n_steps)
+        self.quiet.start_stride(rec, self._sim_budget)
         ev = 0
         frame_every = (
             max(1, int(round(1.0 / (opts.frame_rate_hz * self.dt)))) if opts.frame_callback else 0
         )
-        progress_every = int(round(0.1 / self.dt))
+        progress_every = self.progress_steps
         sens, tau_buf, qvel_buf, q_buf = rec.sens, rec.tau, rec.qvel, rec.q
         rec.free[:n_steps] = self.grippers.free  # events update it from their step on
         ctrl_log = opts.ctrl_log
         next_event = events[0].step if events else n_steps
-        loop = self.loop
+        loop, quiet = self.loop, self.quiet
         ctrl_rec = np.zeros((n_steps, model.nu)) if ctrl_log is not None else None
         done = 0  # steps of this stride completed
         try:
@@ -436,20 +462,38 @@ class TrialRunner:
                     )
                     fb += 1
                     next_feedback = feedback_steps[fb] if fb < len(feedback_steps) else n_steps
-                # the steps up to the next event, feedback call or chunk end
-                end = min(next_event, next_feedback, n_steps, (s // CHUNK_STEPS + 1) * CHUNK_STEPS)
-                # MuJoCo counts bad states and controls; auto-reset is disabled, so any
-                # count ends the trial as diverged at the step it happens
-                reached = loop.run(
-                    s, end, q_des, qd_des, qdd_des, sens, tau_buf, qvel_buf, q_buf, ctrl_rec
+                # the steps up to the next event, feedback call or stride end; the loop
+                # stops early at a chunk end it cannot prove quiet (quiet_chunks.py), or
+                # at every chunk end where the fast path is off
+                end = min(next_event, next_feedback, n_steps)
+                if not quiet.enabled:
+                    end = min(end, (s // CHUNK_STEPS + 1) * CHUNK_STEPS)
+                reached, status = loop.run_watched(
+                    s,
+                    end,
+                    q_des,
+                    qd_des,
+                    qdd_des,
+                    sens,
+                    tau_buf,
+                    qvel_buf,
+                    q_buf,
+                    ctrl_rec,
+                    quiet.before_run(self.steps - rec.written, self.grasp_monitor),
                 )
                 if ctrl_log is not None and ctrl_rec is not None:
                     ctrl_log.extend(ctrl_rec[s:reached].copy())
-                if reached < end:
+                # MuJoCo counts bad states and controls; auto-reset is disabled, so any
+                # count ends the trial as diverged at the step it happens
+                if status == 1:
                     done = reached + 1
                     raise _bad_state(data)
-                done = s = end
-                if done % CHUNK_STEPS == 0 or done == n_steps:
+                # the chunks that ended up to ``reached`` were proven quiet, but the one
+                # ending at ``reached`` when the status says so
+                proven = reached - 1 if status == 2 else reached
+                rec.mark_checked((proven // CHUNK_STEPS) * CHUNK_STEPS)
+                done = s = reached
+                if status == 2 or (done == n_steps and done % CHUNK_STEPS != 0):
                     self.steps += rec.advance(done)
                     self._chunk(done, contacts, frame_every, progress_every)
         finally:
@@ -611,6 +655,7 @@ class TrialRunner:
                 data.subtree_com[idx.base_body], self.recorder.monitor_window * self.dt
             ),
         )
+        self.quiet.after_wrench_check(self.wrench_monitor, check, self.limb_names)
         if residual is not None:
             raise _TrialEnd(
                 FailureReason.WRENCH_INFEASIBLE,
