@@ -36,7 +36,7 @@ from microgait.outcome import FailureReason
 
 if TYPE_CHECKING:
     from microgait.courses.anchors import Anchor, Course
-    from microgait.planning.stride import StridePlan
+    from microgait.planning.stance import StridePlan
     from microgait.robots.spec import RobotSpec
 
 #: One target anchor per limb.

@@ -27,7 +27,7 @@ from microgait.planning.repair import PlanningFailure
 
 if TYPE_CHECKING:
     from microgait.courses.anchors import Anchor, Course
-    from microgait.planning.stride import LimbContact
+    from microgait.planning.stance import LimbContact
     from microgait.robots.spec import LimbSpec, RobotSpec
 
 #: Fewest rail pairs between the targets of two neighbouring limbs of one side, for sides
