@@ -31,8 +31,11 @@ if TYPE_CHECKING:
     from microgait.robots.spec import LimbSpec, RobotSpec
 
 #: Fewest rail pairs between the targets of two neighbouring limbs of one side, for sides
-#: of more than two limbs: neighbouring limbs never hold adjacent rails (their mounts are
-#: farther apart than one rail spacing, and limbs reaching for adjacent rails cross).
+#: of more than two limbs: neighbouring limbs do not take adjacent rails where the side has
+#: another choice (their mounts are farther apart than one rail spacing, and limbs reaching
+#: for adjacent rails meet). With a stride of two pairs a gap of two does not last (the
+#: rear limb's goal is the rail its neighbour ahead holds, so it takes the one before or
+#: after), so such a side settles three pairs apart.
 MIN_NEIGHBOUR_PAIR_GAP = 2
 #: Candidates per limb (nearest to its goal first) in the joint choice of a side.
 JOINT_CANDIDATES = 4
