@@ -21,14 +21,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Any
 
 import numba
 import numpy as np
 
 from microgait.constants import DEFAULT_SINGULARITY_THRESHOLD
 from microgait.kinematics.limb import LimbKinematics, conditionings
-from microgait.kinematics.rotation import axis_rotation_lists, axis_rotations, skew
+from microgait.kinematics.rotation import axis_rotations, skew
 from microgait.robots.spec import LimbSpec
 
 _AXIS_INDEX = {"roll": 0, "pitch": 1, "yaw": 2}
@@ -223,101 +222,40 @@ class LimbIK:
         Returns:
             q (6,) [rad], or None when no branch is reachable inside the limits.
         """
-        kin = self._scalar
-        L1, L2, L3 = kin["lengths"]
-        hip, Rm = kin["hip"], kin["Rm"]
-        a1, a2, a1xa2, plane_u = kin["a1"], kin["a2"], kin["a1xa2"], kin["plane_u"]
-        P = [float(position[0]) - hip[0], float(position[1]) - hip[1], float(position[2]) - hip[2]]
-        Rt = [[float(rotation[r][c]) for c in range(3)] for r in range(3)]
-        p = [P[0] * Rm[0][j] + P[1] * Rm[1][j] + P[2] * Rm[2][j] for j in range(3)]
-        Rl = [
-            [Rm[0][r] * Rt[0][c] + Rm[1][r] * Rt[1][c] + Rm[2][r] * Rt[2][c] for c in range(3)]
-            for r in range(3)
-        ]
-        w = [p[0] + L3 * Rl[0][2], p[1] + L3 * Rl[1][2], p[2] + L3 * Rl[2][2]]
-        A = w[0] * a2[0] + w[1] * a2[1] + w[2] * a2[2]
-        B = w[0] * a1xa2[0] + w[1] * a1xa2[1] + w[2] * a1xa2[2]
-        a1w = w[0] * a1[0] + w[1] * a1[1] + w[2] * a1[2]
-        cross = [
-            a1[1] * w[2] - a1[2] * w[1],
-            a1[2] * w[0] - a1[0] * w[2],
-            a1[0] * w[1] - a1[1] * w[0],
-        ]
-        i, j, k = self._wrist_idx
-        eps = self._wrist_parity
-        branches = []
-        for q1 in (math.atan2(-A, B), math.atan2(A, -B)):
-            c, s = math.cos(q1), math.sin(q1)
-            w1 = [w[m] * c - cross[m] * s + a1w * (1.0 - c) * a1[m] for m in range(3)]
-            X = w1[0] * plane_u[0] + w1[1] * plane_u[1] + w1[2] * plane_u[2]
-            Z = w1[2]
-            c3 = (X * X + Z * Z - L1 * L1 - L2 * L2) / (2.0 * L1 * L2)
-            if abs(c3) > 1.0:
-                return None  # the wrist centre is out of reach
-            phi = math.atan2(-X, -Z)
-            R1 = axis_rotation_lists(a1, q1)
-            for q3 in (math.acos(c3), -math.acos(c3)):
-                q2 = phi - math.atan2(L2 * math.sin(q3), L1 + L2 * math.cos(q3))
-                R2 = axis_rotation_lists(a2, q2 + q3)
-                R3 = [
-                    [
-                        R1[r][0] * R2[0][c] + R1[r][1] * R2[1][c] + R1[r][2] * R2[2][c]
-                        for c in range(3)
-                    ]
-                    for r in range(3)
-                ]
-                M = [
-                    [
-                        R3[0][r] * Rl[0][c] + R3[1][r] * Rl[1][c] + R3[2][r] * Rl[2][c]
-                        for c in range(3)
-                    ]
-                    for r in range(3)
-                ]
-                wa = math.atan2(-eps * M[j][k], M[k][k])
-                wb = math.asin(min(1.0, max(-1.0, eps * M[i][k])))
-                wc = math.atan2(-eps * M[i][j], M[i][i])
-                branches.append((q1, q2, q3, wa, wb, wc))
-                branches.append((q1, q2, q3, wa + math.pi, math.pi - wb, wc + math.pi))
-        lo, hi = kin["lower"], kin["upper"]
-        ref = [float(v) for v in q_ref]
-        best, best_cost = None, math.inf
-        for branch in branches:
-            fitted, cost = [], 0.0
-            for m in range(6):
-                base = ref[m] + ((branch[m] - ref[m] + math.pi) % _TWO_PI - math.pi)
-                minus, plus = base - _TWO_PI, base + _TWO_PI
-                if lo[m] <= base <= hi[m]:
-                    angle = base
-                elif lo[m] <= minus <= hi[m] and not (
-                    lo[m] <= plus <= hi[m] and abs(plus - ref[m]) < abs(minus - ref[m])
-                ):
-                    angle = minus
-                elif lo[m] <= plus <= hi[m]:
-                    angle = plus
-                else:
-                    break
-                fitted.append(angle)
-                cost += (angle - ref[m]) ** 2
-            else:
-                if cost < best_cost:
-                    best, best_cost = fitted, cost
-        return None if best is None else np.array(best)
+        ok, q = _solve_one(
+            np.asarray(position, dtype=float),
+            np.asarray(rotation, dtype=float),
+            np.asarray(q_ref, dtype=float),
+            self._scalar,
+            self._wrist,
+        )
+        return q if ok else None
 
     @cached_property
-    def _scalar(self) -> dict[str, Any]:
-        """The limb's constants as plain floats for :meth:`solve_one`."""
+    def _scalar(self) -> np.ndarray:
+        """The limb's constants in one array for :func:`_solve_one`: lengths (3), hip
+        (3), mount rotation (9, row-major), a1, a2, a1 x a2, the plane direction (3
+        each), lower and upper limits with the fitting tolerance (6 each), the wrist
+        parity."""
         kin = self.kin
-        return {
-            "lengths": tuple(float(v) for v in kin.lengths),
-            "hip": tuple(float(v) for v in kin.hip),
-            "Rm": kin.rotation_mount.tolist(),
-            "a1": self._a1.tolist(),
-            "a2": self._a2.tolist(),
-            "a1xa2": self._a1xa2.tolist(),
-            "plane_u": self._plane_u.tolist(),
-            "lower": (kin.lower - 1e-9).tolist(),
-            "upper": (kin.upper + 1e-9).tolist(),
-        }
+        return np.concatenate(
+            [
+                kin.lengths,
+                kin.hip,
+                kin.rotation_mount.ravel(),
+                self._a1,
+                self._a2,
+                self._a1xa2,
+                self._plane_u,
+                kin.lower - 1e-9,
+                kin.upper + 1e-9,
+                [self._wrist_parity],
+            ]
+        ).astype(float)
+
+    @cached_property
+    def _wrist(self) -> np.ndarray:
+        return np.array(self._wrist_idx, dtype=np.int64)
 
     def solve_continuous(
         self,
@@ -432,3 +370,102 @@ def _fit_branches(
                 total += d * d
             cost[r, b] = total if valid else np.inf
     return fitted, cost
+
+
+@numba.njit(cache=True, nogil=True)
+def _rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:
+    """:func:`~microgait.kinematics.rotation.axis_rotation_lists`, compiled (the same
+    operations in the same order)."""
+    c, s = math.cos(angle), math.sin(angle)
+    x, y, z = axis[0], axis[1], axis[2]
+    t = 1.0 - c
+    out = np.empty((3, 3))
+    out[0, 0], out[0, 1], out[0, 2] = c + t * x * x, t * x * y - s * z, t * x * z + s * y
+    out[1, 0], out[1, 1], out[1, 2] = t * x * y + s * z, c + t * y * y, t * y * z - s * x
+    out[2, 0], out[2, 1], out[2, 2] = t * x * z - s * y, t * y * z + s * x, c + t * z * z
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _solve_one(
+    position: np.ndarray,
+    rotation: np.ndarray,
+    q_ref: np.ndarray,
+    k: np.ndarray,
+    wrist: np.ndarray,
+) -> tuple[bool, np.ndarray]:
+    """:meth:`LimbIK.solve_many` for one target, compiled: the 1 kHz loop's swing
+    feedback calls it for single targets. The same eight branches (in the same order as
+    :meth:`LimbIK._branches`), each fitted into the limits as :func:`_fit_branches` does,
+    the first of least cost wins; ``(False, q)`` when a wrist centre is out of reach or
+    no branch fits. ``k`` is :attr:`LimbIK._scalar`."""
+    L1, L2, L3 = k[0], k[1], k[2]
+    hip, Rm = k[3:6], k[6:15].reshape(3, 3)
+    a1, a2, a1xa2, plane_u = k[15:18], k[18:21], k[21:24], k[24:27]
+    lo, hi, eps = k[27:33], k[33:39], k[39]
+    P = position - hip
+    p = np.empty(3)
+    Rl = np.empty((3, 3))
+    for j in range(3):
+        p[j] = P[0] * Rm[0, j] + P[1] * Rm[1, j] + P[2] * Rm[2, j]
+        for col in range(3):
+            Rl[j, col] = (
+                Rm[0, j] * rotation[0, col]
+                + Rm[1, j] * rotation[1, col]
+                + Rm[2, j] * rotation[2, col]
+            )
+    w = np.empty(3)
+    for m in range(3):
+        w[m] = p[m] + L3 * Rl[m, 2]
+    A = w[0] * a2[0] + w[1] * a2[1] + w[2] * a2[2]
+    B = w[0] * a1xa2[0] + w[1] * a1xa2[1] + w[2] * a1xa2[2]
+    a1w = w[0] * a1[0] + w[1] * a1[1] + w[2] * a1[2]
+    cross = np.empty(3)
+    cross[0] = a1[1] * w[2] - a1[2] * w[1]
+    cross[1] = a1[2] * w[0] - a1[0] * w[2]
+    cross[2] = a1[0] * w[1] - a1[1] * w[0]
+    i, j, kk = wrist[0], wrist[1], wrist[2]
+    branches = np.empty((8, 6))
+    n = 0
+    w1 = np.empty(3)
+    M = np.empty((3, 3))
+    for q1 in (math.atan2(-A, B), math.atan2(A, -B)):
+        c, s = math.cos(q1), math.sin(q1)
+        for m in range(3):
+            w1[m] = w[m] * c - cross[m] * s + a1w * (1.0 - c) * a1[m]
+        X = w1[0] * plane_u[0] + w1[1] * plane_u[1] + w1[2] * plane_u[2]
+        Z = w1[2]
+        c3 = (X * X + Z * Z - L1 * L1 - L2 * L2) / (2.0 * L1 * L2)
+        if abs(c3) > 1.0:
+            return False, branches[0]  # the wrist centre is out of reach
+        phi = math.atan2(-X, -Z)
+        R1 = _rotation_about(a1, q1)
+        for q3 in (math.acos(c3), -math.acos(c3)):
+            q2 = phi - math.atan2(L2 * math.sin(q3), L1 + L2 * math.cos(q3))
+            R2 = _rotation_about(a2, q2 + q3)
+            R3 = np.empty((3, 3))
+            for r in range(3):
+                for cc in range(3):
+                    R3[r, cc] = R1[r, 0] * R2[0, cc] + R1[r, 1] * R2[1, cc] + R1[r, 2] * R2[2, cc]
+            for r in range(3):
+                for cc in range(3):
+                    M[r, cc] = R3[0, r] * Rl[0, cc] + R3[1, r] * Rl[1, cc] + R3[2, r] * Rl[2, cc]
+            wa = math.atan2(-eps * M[j, kk], M[kk, kk])
+            wb = math.asin(min(1.0, max(-1.0, eps * M[i, kk])))
+            wc = math.atan2(-eps * M[i, j], M[i, i])
+            branches[n, 0], branches[n, 1], branches[n, 2] = q1, q2, q3
+            branches[n, 3], branches[n, 4], branches[n, 5] = wa, wb, wc
+            branches[n + 1, 0], branches[n + 1, 1], branches[n + 1, 2] = q1, q2, q3
+            branches[n + 1, 3] = wa + math.pi
+            branches[n + 1, 4] = math.pi - wb
+            branches[n + 1, 5] = wc + math.pi
+            n += 2
+    fitted, cost = _fit_branches(branches.reshape(1, 8, 6), q_ref.reshape(1, 6), lo, hi)
+    best = -1
+    best_cost = np.inf
+    for b in range(8):
+        if cost[0, b] < best_cost:
+            best, best_cost = b, cost[0, b]
+    if best < 0:
+        return False, branches[0]
+    return True, fitted[0, best].copy()
