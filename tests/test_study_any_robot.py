@@ -21,6 +21,7 @@ from microgait.study.config import (
     quick_study,
     study_from_dict,
 )
+from microgait.study.results import METRIC_NAMES
 
 FOUR = "ypp,rpp,hex6,ypp7"
 #: The paper's conditions that do not need a quadruped.
@@ -84,23 +85,28 @@ def test_a_written_condition_that_does_not_apply_names_its_field(tmp_path: Path)
     assert error.value.field == "--robots"
 
 
-def test_the_cli_refuses_a_condition_of_the_wrong_limb_count(tmp_path: Path) -> None:
-    for args in (
-        ["study", "--quick", "--robots", FOUR, "--conditions", "amble"],
-        ["robustness", "--robot", "hex6", "--condition", "trot", "--kind", "noise"],
-        ["robustness", "--robot", "ypp7", "--condition", "wave", "--kind", "noise"],
+def test_the_cli_refuses_a_condition_of_the_wrong_limb_count(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from microgait.cli import main
+
+    for args, flag in (
+        (["study", "--quick", "--robots", FOUR, "--conditions", "amble"], "--conditions"),
+        (
+            ["robustness", "--robot", "hex6", "--condition", "trot", "--kind", "noise"],
+            "--condition",
+        ),
+        (
+            ["robustness", "--robot", "ypp7", "--condition", "wave", "--kind", "noise"],
+            "--condition",
+        ),
     ):
         extra = ["--levels", "0,1"] if args[0] == "robustness" else []
-        result = subprocess.run(
-            [sys.executable, "-m", "microgait.cli", *args, *extra, "--out", str(tmp_path / "o")],
-            capture_output=True,
-            text=True,
-            timeout=120,
-        )
-        assert result.returncode == 2, result.stderr
-        flag = "--conditions" if args[0] == "study" else "--condition"
-        assert result.stderr.startswith(f"microgait: error: {flag}: ")
-        assert result.stderr.count("\n") == 1 and "Traceback" not in result.stderr
+        with pytest.raises(SystemExit) as stop:
+            main.main([*args, *extra, "--out", str(tmp_path / "o")], prog_name="microgait")
+        assert stop.value.code == 2
+        err = capsys.readouterr().err
+        assert err.startswith(f"microgait: error: {flag}: ") and err.count("\n") == 1, err
     assert not (tmp_path / "o").exists()
 
 
@@ -119,3 +125,83 @@ def test_the_split_config_keeps_its_import_paths() -> None:
     for name in ("BASELINE", "MAX_COURSES", "MAX_WORKERS", "MAX_WALL_TIME_BUDGET_S"):
         assert hasattr(config, name), name
     assert config.parse_course_range("3:6") == (3, 4, 5)
+
+
+def test_the_morphology_comparison_has_a_row_for_each_robot_against_the_first(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Fake trials of four robots: stats.csv pairs each robot's baseline with the first
+    robot's, the report names each pair, and the heatmap has one row per robot."""
+    monkeypatch.syspath_prepend(str(Path(__file__).parent / "study"))
+    from matplotlib import image as mpimg
+    from study_fakes import fake_trial
+
+    from microgait.study.executors import SerialExecutor
+    from microgait.study.runner import run_study
+
+    study = apply_overrides(quick_study(), robots=FOUR, courses="0:6", conditions="baseline")
+    run_study(study, tmp_path, executor=SerialExecutor(), trial_fn=fake_trial, progress=False)
+    morphology = [r for r in _stats(tmp_path) if r["comparison"] == "morphology"]
+    assert {(r["variant"], r["reference"]) for r in morphology} == {
+        ("rpp", "ypp"),
+        ("hex6", "ypp"),
+        ("ypp7", "ypp"),
+    }
+    for row in morphology:  # the fake makes every robot but ypp 25 % above it
+        assert float(row["pct_change"]) == pytest.approx(25.0, abs=3.0)
+    report = (tmp_path / "report.md").read_text(encoding="utf-8")
+    assert all(f"**{robot} vs ypp**" in report for robot in ("rpp", "hex6", "ypp7"))
+    two = apply_overrides(quick_study(), courses="0:6", conditions="baseline")
+    run_study(two, tmp_path / "two", executor=SerialExecutor(), trial_fn=fake_trial, progress=False)
+    heights = [
+        mpimg.imread(folder / "heatmap_morphology.png").shape[0]
+        for folder in (tmp_path / "two", tmp_path)
+    ]
+    assert heights[1] > heights[0]  # three rows against one
+    paper = [r for r in _stats(tmp_path / "two") if r["comparison"] == "morphology"]
+    assert [r["metric"] for r in paper] == list(METRIC_NAMES)  # the pair: one row, as before
+    assert {(r["variant"], r["reference"]) for r in paper} == {("rpp", "ypp")}
+
+
+def _stats(folder: Path) -> list[dict[str, str]]:
+    import csv
+
+    with (folder / "stats.csv").open(newline="", encoding="utf-8") as f:
+        return list(csv.DictReader(f))
+
+
+ROBOT_STUDY = """
+[study]
+name = "four robots"
+courses = "0:2"
+robots = ["ypp", "rpp", "hex6", "ypp7"]
+traversal_m = 0.3
+workers = 2
+
+[conditions.baseline]
+"""
+
+
+@pytest.mark.slow
+def test_a_real_four_robot_study_writes_its_report(tmp_path: Path) -> None:
+    """The real simulation: 4 robots x baseline x 2 courses, 0.3 m each (part of a stride),
+    through the CLI; the report holds every robot and the morphology rows."""
+    path = tmp_path / "study.toml"
+    path.write_text(ROBOT_STUDY, encoding="utf-8")
+    out = tmp_path / "out"
+    result = subprocess.run(
+        [sys.executable, "-m", "microgait.cli", "study", "--config", str(path), "--out", str(out),
+         "--no-progress"],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.startswith("8 trials (0 already done, 8 run)")
+    report = (out / "report.md").read_text(encoding="utf-8")
+    assert "# Study report: four robots" in report and "### Morphology" in report
+    with (out / "trials.csv").open(encoding="utf-8") as f:
+        header, *lines = f.read().splitlines()
+    robots = [line.split(",")[header.split(",").index("robot")] for line in lines]
+    assert sorted(robots) == sorted(["ypp", "rpp", "hex6", "ypp7"] * 2)
+    assert (out / "heatmap_morphology.png").stat().st_size > 1000
+    variants = {r["variant"] for r in _stats(out) if r["comparison"] == "morphology"}
+    assert variants == {"rpp", "hex6", "ypp7"}
