@@ -27,7 +27,6 @@ import numpy as np
 
 from microgait.constants import DEFAULT_SINGULARITY_THRESHOLD
 from microgait.kinematics.limb import LimbKinematics, conditionings
-from microgait.kinematics.rotation import axis_rotations, skew
 from microgait.robots.spec import LimbSpec
 
 _AXIS_INDEX = {"roll": 0, "pitch": 1, "yaw": 2}
@@ -77,8 +76,6 @@ class LimbIK:
         self._a2 = self.kin.axes_local[1]
         self._plane_u = np.cross(self._a2, _Z)  # in-plane direction of a link at angle 90 deg
         self._a1xa2 = np.cross(self._a1, self._a2)
-        # w -> a1 x w as a matrix product (np.cross is slow on small arrays)
-        self._a1_cross_T = skew(self._a1).T
         wrist = [_AXIS_INDEX[a] for a in axes[3:]]
         self._wrist_idx = tuple(wrist)
         # +1 for cyclic sequences (XYZ, YZX, ZXY), -1 otherwise (Tait-Bryan decomposition)
@@ -138,55 +135,14 @@ class LimbIK:
 
     # -- vectorized -------------------------------------------------------------------
     def _branches(self, P: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """All 8 closed-form branches for many targets: (n, 8, 6) angles, (n,) reachable."""
-        kin = self.kin
-        L1, L2, L3 = kin.lengths
-        Rm = kin.rotation_mount
-        p = (P - kin.hip) @ Rm
-        Rl = np.einsum("ji,njk->nik", Rm, R)
-        w = p + L3 * Rl[:, :, 2]
-        a1, a2 = self._a1, self._a2
-        A = w @ a2
-        B = w @ self._a1xa2
-        q1 = np.stack([np.arctan2(-A, B), np.arctan2(A, -B)], axis=1)  # (n, 2)
-        c, s = np.cos(q1), np.sin(q1)
-        a1w = w @ a1
-        cross = w @ self._a1_cross_T  # (n, 3): a1 x w
-        # w1 = Rot(a1, q1)^T w (Rodrigues with -q1)
-        w1 = (
-            w[:, None, :] * c[..., None]
-            - cross[:, None, :] * s[..., None]
-            + (a1w[:, None] * (1.0 - c))[..., None] * a1
+        """All 8 closed-form branches for many targets: (n, 8, 6) angles, (n,) reachable
+        (compiled, :func:`_branch_row`)."""
+        return _branches_many(
+            np.ascontiguousarray(P, dtype=float),
+            np.ascontiguousarray(R, dtype=float),
+            self._scalar,
+            self._wrist,
         )
-        X = w1 @ self._plane_u
-        Z = w1[..., 2]
-        c3 = (X * X + Z * Z - L1 * L1 - L2 * L2) / (2.0 * L1 * L2)
-        reachable = np.all(np.abs(c3) <= 1.0, axis=1)
-        c3 = np.clip(c3, -1.0, 1.0)
-        phi = np.arctan2(-X, -Z)
-        q3 = np.stack([np.arccos(c3), -np.arccos(c3)], axis=2)  # (n, 2, 2)
-        beta = np.arctan2(L2 * np.sin(q3), L1 + L2 * np.cos(q3))
-        q2 = phi[..., None] - beta
-        q1b = np.broadcast_to(q1[..., None], q2.shape)
-        R3 = axis_rotations(a1, q1b) @ axis_rotations(a2, q2 + q3)  # (n, 2, 2, 3, 3)
-        M = np.swapaxes(R3, -1, -2) @ Rl[:, None, None]
-        i, j, k = self._wrist_idx
-        eps = self._wrist_parity
-        wa = np.arctan2(-eps * M[..., j, k], M[..., k, k])
-        wb = np.arcsin(np.clip(eps * M[..., i, k], -1.0, 1.0))
-        wc = np.arctan2(-eps * M[..., i, j], M[..., i, i])
-        n = len(P)
-        out = np.empty((n, 2, 2, 2, 6))
-        out[..., 0] = q1b[..., None]
-        out[..., 1] = q2[..., None]
-        out[..., 2] = q3[..., None]
-        out[:, :, :, 0, 3], out[:, :, :, 0, 4], out[:, :, :, 0, 5] = wa, wb, wc
-        out[:, :, :, 1, 3], out[:, :, :, 1, 4], out[:, :, :, 1, 5] = (
-            wa + np.pi,
-            np.pi - wb,
-            wc + np.pi,
-        )
-        return out.reshape(n, 8, 6), reachable
 
     def solve_many(
         self,
@@ -387,22 +343,17 @@ def _rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:
 
 
 @numba.njit(cache=True, nogil=True)
-def _solve_one(
-    position: np.ndarray,
-    rotation: np.ndarray,
-    q_ref: np.ndarray,
-    k: np.ndarray,
-    wrist: np.ndarray,
-) -> tuple[bool, np.ndarray]:
-    """:meth:`LimbIK.solve_many` for one target, compiled: the 1 kHz loop's swing
-    feedback calls it for single targets. The same eight branches (in the same order as
-    :meth:`LimbIK._branches`), each fitted into the limits as :func:`_fit_branches` does,
-    the first of least cost wins; ``(False, q)`` when a wrist centre is out of reach or
-    no branch fits. ``k`` is :attr:`LimbIK._scalar`."""
+def _branch_row(
+    position: np.ndarray, rotation: np.ndarray, k: np.ndarray, wrist: np.ndarray, out: np.ndarray
+) -> bool:
+    """The eight closed-form branches of one target into ``out`` (8, 6), in the order
+    q1 (two), q3 (elbow up, down), wrist (two); returns whether the wrist centre is in
+    reach for both q1 (out of reach the planar cosine is clipped, as a limit). ``k`` is
+    :attr:`LimbIK._scalar`."""
     L1, L2, L3 = k[0], k[1], k[2]
     hip, Rm = k[3:6], k[6:15].reshape(3, 3)
     a1, a2, a1xa2, plane_u = k[15:18], k[18:21], k[21:24], k[24:27]
-    lo, hi, eps = k[27:33], k[33:39], k[39]
+    eps = k[39]
     P = position - hip
     p = np.empty(3)
     Rl = np.empty((3, 3))
@@ -425,10 +376,11 @@ def _solve_one(
     cross[1] = a1[2] * w[0] - a1[0] * w[2]
     cross[2] = a1[0] * w[1] - a1[1] * w[0]
     i, j, kk = wrist[0], wrist[1], wrist[2]
-    branches = np.empty((8, 6))
+    reachable = True
     n = 0
     w1 = np.empty(3)
     M = np.empty((3, 3))
+    R3 = np.empty((3, 3))
     for q1 in (math.atan2(-A, B), math.atan2(A, -B)):
         c, s = math.cos(q1), math.sin(q1)
         for m in range(3):
@@ -437,13 +389,13 @@ def _solve_one(
         Z = w1[2]
         c3 = (X * X + Z * Z - L1 * L1 - L2 * L2) / (2.0 * L1 * L2)
         if abs(c3) > 1.0:
-            return False, branches[0]  # the wrist centre is out of reach
+            reachable = False
+            c3 = min(1.0, max(-1.0, c3))
         phi = math.atan2(-X, -Z)
         R1 = _rotation_about(a1, q1)
         for q3 in (math.acos(c3), -math.acos(c3)):
             q2 = phi - math.atan2(L2 * math.sin(q3), L1 + L2 * math.cos(q3))
             R2 = _rotation_about(a2, q2 + q3)
-            R3 = np.empty((3, 3))
             for r in range(3):
                 for cc in range(3):
                     R3[r, cc] = R1[r, 0] * R2[0, cc] + R1[r, 1] * R2[1, cc] + R1[r, 2] * R2[2, cc]
@@ -453,19 +405,51 @@ def _solve_one(
             wa = math.atan2(-eps * M[j, kk], M[kk, kk])
             wb = math.asin(min(1.0, max(-1.0, eps * M[i, kk])))
             wc = math.atan2(-eps * M[i, j], M[i, i])
-            branches[n, 0], branches[n, 1], branches[n, 2] = q1, q2, q3
-            branches[n, 3], branches[n, 4], branches[n, 5] = wa, wb, wc
-            branches[n + 1, 0], branches[n + 1, 1], branches[n + 1, 2] = q1, q2, q3
-            branches[n + 1, 3] = wa + math.pi
-            branches[n + 1, 4] = math.pi - wb
-            branches[n + 1, 5] = wc + math.pi
+            out[n, 0], out[n, 1], out[n, 2] = q1, q2, q3
+            out[n, 3], out[n, 4], out[n, 5] = wa, wb, wc
+            out[n + 1, 0], out[n + 1, 1], out[n + 1, 2] = q1, q2, q3
+            out[n + 1, 3] = wa + math.pi
+            out[n + 1, 4] = math.pi - wb
+            out[n + 1, 5] = wc + math.pi
             n += 2
-    fitted, cost = _fit_branches(branches.reshape(1, 8, 6), q_ref.reshape(1, 6), lo, hi)
+    return reachable
+
+
+@numba.njit(cache=True, nogil=True)
+def _branches_many(
+    positions: np.ndarray, rotations: np.ndarray, k: np.ndarray, wrist: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_branch_row` of many targets: (n, 8, 6) angles and (n,) reachable."""
+    n = positions.shape[0]
+    out = np.empty((n, 8, 6))
+    reachable = np.empty(n, dtype=np.bool_)
+    for r in range(n):
+        reachable[r] = _branch_row(positions[r], rotations[r], k, wrist, out[r])
+    return out, reachable
+
+
+@numba.njit(cache=True, nogil=True)
+def _solve_one(
+    position: np.ndarray,
+    rotation: np.ndarray,
+    q_ref: np.ndarray,
+    k: np.ndarray,
+    wrist: np.ndarray,
+) -> tuple[bool, np.ndarray]:
+    """:meth:`LimbIK.solve_many` for one target, compiled (the 1 kHz loop's swing
+    feedback calls it for single targets): the branches of :func:`_branch_row`, each
+    fitted into the limits by :func:`_fit_branches`, the first of least cost wins;
+    ``(False, q)`` when the wrist centre is out of reach or no branch fits."""
+    branches = np.empty((1, 8, 6))
+    if not _branch_row(position, rotation, k, wrist, branches[0]):
+        return False, branches[0, 0]
+    lo, hi = k[27:33], k[33:39]
+    fitted, cost = _fit_branches(branches, q_ref.reshape(1, 6), lo, hi)
     best = -1
     best_cost = np.inf
     for b in range(8):
         if cost[0, b] < best_cost:
             best, best_cost = b, cost[0, b]
     if best < 0:
-        return False, branches[0]
+        return False, branches[0, 0]
     return True, fitted[0, best].copy()
