@@ -205,3 +205,21 @@ def test_a_real_four_robot_study_writes_its_report(tmp_path: Path) -> None:
     assert (out / "heatmap_morphology.png").stat().st_size > 1000
     variants = {r["variant"] for r in _stats(out) if r["comparison"] == "morphology"}
     assert variants == {"rpp", "hex6", "ypp7"}
+
+
+def test_a_canonical_order_needs_its_limbs_on_each_side() -> None:
+    """Four limbs, three of them on the left: the count fits amble and trot, the sides
+    do not, so neither is a default and picking one is refused."""
+    from microgait.robots import robot_from_dict
+    from microgait.study.conditions import named_condition_tables
+
+    data = load_robot("ypp").to_dict()
+    data["name"] = "lopsided"
+    data["limbs"] = [
+        {**limb, "side": "left"} if limb["name"] == "RH" else limb for limb in data["limbs"]
+    ]
+    robot = robot_from_dict(data)
+    assert tuple(default_condition_tables([robot])) == ANY_LIMBS
+    with pytest.raises(ConfigError) as error:
+        named_condition_tables(["baseline", "trot"], [robot], "--conditions")
+    assert error.value.field == "--conditions" and "3 on its left side" in error.value.message

@@ -72,6 +72,11 @@ def named_condition_tables(
                 check_condition(name, len(spec.limbs), repr(spec.name))
             except ConfigError as error:
                 raise ConfigError(field_name, error.message) from None
+            why = _not_applicable(spec, ALL_CONDITIONS[name].get(SWING_ORDER_KEY, "opt"))
+            if why is not None:  # the limb count fits, the sides do not
+                raise ConfigError(
+                    field_name, f"{name} does not apply to robot {spec.name!r}: {why}"
+                )
     return {name: dict(ALL_CONDITIONS[name]) for name in ALL_CONDITIONS if name in names}
 
 
