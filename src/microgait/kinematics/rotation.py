@@ -1,11 +1,14 @@
-"""Rotations about a unit axis (Rodrigues), in the three forms the kinematics needs.
+"""Rotations about a unit axis (Rodrigues), in the three forms the kinematics needs, and
+the rotation vector between two frames (the slerps' axis).
 
 All three compute ``R = I cos(q) + K sin(q) + k k^T (1 - cos(q))`` with ``K`` the
 cross-product matrix of the axis ``k``: :func:`axis_rotation` for one angle (the
 reference), :func:`axis_rotations` for arrays of angles (the planner's vectorized paths)
 and :func:`axis_rotation_lists` in plain floats (the 1 kHz loop's single IK calls, where
 numpy's per-call overhead costs more than the arithmetic). ``tests/kinematics`` checks
-them against each other and against scipy's rotation vectors.
+them against each other and against scipy's rotation vectors. :func:`relative_rotvec` is
+the inverse map (scipy's ``(Rotation(R_a).inv() * Rotation(R_b)).as_rotvec()`` in plain
+floats, tested against it).
 """
 
 from __future__ import annotations
@@ -72,3 +75,39 @@ def rotvec_exp(rotvec: np.ndarray, u: np.ndarray) -> np.ndarray:
     if angle == 0.0:
         return np.broadcast_to(np.eye(3), (*u.shape, 3, 3)).copy()
     return axis_rotations(np.asarray(rotvec, dtype=float) / angle, u * angle)
+
+
+def relative_rotvec(R_a: np.ndarray, R_b: np.ndarray) -> np.ndarray:
+    """(3,) rotation vector ``v = log(R_aᵀ R_b)`` of two rotation matrices (body frame of
+    ``R_a``): ``R_b = R_a exp([v]x)``, angle in [0, π].
+
+    Shepperd's quaternion of ``M = R_aᵀ R_b`` (from its largest diagonal or trace term,
+    well conditioned for every angle), then ``2 atan2(|q_v|, q_w)`` with a series for
+    small angles, in plain floats: the planner calls it for every swing and base motion,
+    where scipy's ``Rotation`` costs tens of microseconds per call.
+    """
+    m = (np.asarray(R_a, dtype=float).T @ np.asarray(R_b, dtype=float)).tolist()
+    trace = m[0][0] + m[1][1] + m[2][2]
+    decision = (m[0][0], m[1][1], m[2][2], trace)
+    choice = max(range(4), key=decision.__getitem__)
+    q = [0.0, 0.0, 0.0, 0.0]  # x, y, z, w
+    if choice == 3:
+        q = [m[2][1] - m[1][2], m[0][2] - m[2][0], m[1][0] - m[0][1], 1.0 + trace]
+    else:
+        i = choice
+        j, k = (i + 1) % 3, (i + 2) % 3
+        q[i] = 1.0 - trace + 2.0 * m[i][i]
+        q[j] = m[j][i] + m[i][j]
+        q[k] = m[k][i] + m[i][k]
+        q[3] = m[k][j] - m[j][k]
+    if q[3] < 0.0:
+        q = [-x for x in q]
+    norm = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    x, y, z, w = (value / norm for value in q)
+    angle = 2.0 * math.atan2(math.sqrt(x * x + y * y + z * z), w)
+    if angle <= 1e-3:  # angle / sin(angle / 2), by its series
+        angle2 = angle * angle
+        scale = 2.0 + angle2 / 12.0 + 7.0 * angle2 * angle2 / 2880.0
+    else:
+        scale = angle / math.sin(0.5 * angle)
+    return np.array([scale * x, scale * y, scale * z])

@@ -37,10 +37,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.spatial.transform import Rotation
 
 from microgait.errors import ConfigError
-from microgait.kinematics.rotation import rotvec_exp
+from microgait.kinematics.rotation import relative_rotvec, rotvec_exp
 from microgait.planning._validation import as_position, as_rotation, as_times
 
 FloatArray = NDArray[np.float64]
@@ -220,10 +219,9 @@ class BaseTrajectory:
         R0 = as_rotation(self.R0, "R0")
         R1 = as_rotation(self.R1, "R1")
         profile = TrapezoidProfile(self.duration_s, self.blend_fraction)
-        rotations = Rotation.from_matrix(np.stack([R0, R1]))
         # Slerp is R0 exp(s [v]x) with v = log(R0^T R1) (body frame); in the world frame the
         # axis is R0 v, constant along the path.
-        rotvec_body = (rotations[0].inv() * rotations[1]).as_rotvec()
+        rotvec_body = relative_rotvec(R0, R1)
         rotvec_world = R0 @ rotvec_body
         rotvec_world.setflags(write=False)
         for name, value in (("p0", p0), ("p1", p1), ("R0", R0), ("R1", R1)):

@@ -21,12 +21,13 @@ current and target grasp poses.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import minimize_scalar
-from scipy.spatial.transform import Rotation
 
-from microgait.kinematics.rotation import rotvec_exp
+from microgait.kinematics.rotation import relative_rotvec, rotvec_exp
 from microgait.planning.swing_stages import quintic_rest_to_rest
 
 FloatArray = NDArray[np.float64]
@@ -44,6 +45,20 @@ _PEAK_SEARCH_XATOL = 1e-10
 """Absolute τ tolerance of the bounded refinement of the transit peak speed [-]."""
 
 
+@lru_cache(maxsize=1)
+def _transit_quadrature() -> tuple[FloatArray, FloatArray]:
+    """Nodes in u and weights of the composite Gauss–Legendre rule on [0, 1] (constants,
+    computed once)."""
+    nodes, weights = np.polynomial.legendre.leggauss(_TRANSIT_QUADRATURE_NODES)
+    width = 1.0 / _TRANSIT_QUADRATURE_PANELS
+    left = np.arange(_TRANSIT_QUADRATURE_PANELS) * width
+    u = (left[:, None] + 0.5 * width * (nodes[None, :] + 1.0)).ravel()
+    w = np.tile(0.5 * width * weights, _TRANSIT_QUADRATURE_PANELS)
+    u.setflags(write=False)
+    w.setflags(write=False)
+    return u, w
+
+
 class TransitCurve:
     """The σ3 curve ``p(u)``, ``R(u)`` and its u-derivatives (see the module docstring)."""
 
@@ -56,14 +71,13 @@ class TransitCurve:
         clearance_m: float,
         lift_m: float,
     ) -> None:
-        rotations = Rotation.from_matrix(np.stack([R_start, R_target]))
         self.p_start = p_start
         self.R_start = R_start
         self.delta = p_target - p_start
         self.clearance_m = clearance_m
         self.lift_m = lift_m
         # the slerp R(u) = R_s exp(u [v]x), evaluated by Rodrigues' formula
-        self.rotvec_body = (rotations[0].inv() * rotations[1]).as_rotvec()
+        self.rotvec_body = relative_rotvec(R_start, R_target)
         self.rotvec_world = R_start @ self.rotvec_body
 
     def evaluate(self, u: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
@@ -124,11 +138,7 @@ class TransitCurve:
 
     def length_m(self) -> float:
         """Arc length ``∫₀¹ |p'(u)| du`` by composite Gauss–Legendre quadrature [m]."""
-        nodes, weights = np.polynomial.legendre.leggauss(_TRANSIT_QUADRATURE_NODES)
-        width = 1.0 / _TRANSIT_QUADRATURE_PANELS
-        left = np.arange(_TRANSIT_QUADRATURE_PANELS) * width
-        u = (left[:, None] + 0.5 * width * (nodes[None, :] + 1.0)).ravel()
-        w = np.tile(0.5 * width * weights, _TRANSIT_QUADRATURE_PANELS)
+        u, w = _transit_quadrature()
         return float(w @ np.linalg.norm(self.dp_du(u), axis=1))
 
     def peak_rate(self) -> float:
