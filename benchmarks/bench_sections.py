@@ -15,24 +15,23 @@ import argparse
 import collections
 import time
 
-from microgait.execution import kernel
-from microgait.execution import trial as trial_module
-from microgait.execution.feedback import rebase
+from microgait.execution import chunk_check, kernel, stride_run
+from microgait.execution import feedback as feedback_module
 from microgait.execution.trial import TrialOptions, TrialRunner
 from microgait.planning.gait import condition_params
 from microgait.robots import load_robot
 
 PARTS = [  # (object attribute path, method, label); nested labels are parts of a part
     ("planner", "plan", "planning"),
-    ("", "_chunk", "monitors per chunk"),
-    ("", "_check_wrench", "  wrench monitor"),
+    ("@chunk_check", "check_chunk", "monitors per chunk"),
+    ("@chunk_check", "check_wrench", "  wrench monitor"),
     ("grasp_monitor", "update_block", "  grasp monitor"),
     ("recorder", "filtered_wrench", "  filtered wrench"),
     ("feedback", "update", "swing feedback"),
     ("feedback", "schedule", "feedback schedule"),
-    ("", "_event", "gripper events"),
-    ("@trial", "rebase", "  re-grasp rebasing"),
-    ("", "_spline", "joint splines"),
+    ("@stride_run", "apply_event", "gripper events"),
+    ("@feedback", "rebase", "  re-grasp rebasing"),
+    ("@stride_run", "joint_splines", "joint splines"),
     ("recorder", "flush", "metrics flush"),
     ("loop", "run_watched", "compiled 1 kHz loop"),
 ]
@@ -51,6 +50,10 @@ def _wrap(owner, name: str, label: str, acc: collections.Counter) -> None:
     setattr(owner, name, timed)
 
 
+#: the modules whose functions PARTS wraps by ``@name``
+MODULES = {"@feedback": feedback_module, "@chunk_check": chunk_check, "@stride_run": stride_run}
+
+
 def sections(robot: str, condition: str, course: int, traversal_m: float, compiled: bool):
     acc: collections.Counter = collections.Counter()
     runner = TrialRunner(
@@ -60,15 +63,20 @@ def sections(robot: str, condition: str, course: int, traversal_m: float, compil
         condition,
         TrialOptions(traversal_m=traversal_m, compiled_loop=compiled),
     )
+    originals: dict = {}
     for path, name, label in PARTS:
-        owner = trial_module if path == "@trial" else getattr(runner, path) if path else runner
+        owner = MODULES[path] if path in MODULES else getattr(runner, path) if path else runner
+        if path in MODULES:
+            originals.setdefault(owner, {}).setdefault(name, getattr(owner, name))
         if owner is not None:
             _wrap(owner, name, label, acc)
     t = time.perf_counter()
     try:
         result = runner.run()
     finally:
-        trial_module.rebase = rebase
+        for module, saved in originals.items():
+            for name, fn in saved.items():
+                setattr(module, name, fn)
     wall = time.perf_counter() - t
     top = sum(v for k, v in acc.items() if not k.startswith(" "))
     per_step = {label: acc[label] / result.sim_steps * 1e6 for _, _, label in PARTS if label in acc}

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from microgait.execution import stride_run
 from microgait.execution.feedback import (
     GRASP_SEARCH_M,
     REBASE_MIN_S,
@@ -39,7 +40,7 @@ def stride():
     runner = TrialRunner(load_robot("ypp"), 4, condition_params("baseline"), "baseline")
     plan = runner.planner.plan(runner.stance)
     n_steps = int(round(plan.duration_s / runner.dt)) + 1
-    q_des, qd_des, qdd_des = runner._spline(plan, n_steps)
+    q_des, qd_des, qdd_des = stride_run.joint_splines(runner, plan, n_steps)
     events = stride_events(plan, runner.limb_names, runner.dt, n_steps)
     return runner, plan, n_steps, (q_des, qd_des, qdd_des), events
 

@@ -13,7 +13,7 @@ import ctypes
 import mujoco
 import pytest
 
-from microgait.execution import kernel
+from microgait.execution import chunk_check, kernel
 from microgait.execution._jit_loop import forbidden_contact
 from microgait.execution.trial import TrialOptions, TrialRunner
 from microgait.planning.gait import condition_params
@@ -25,15 +25,18 @@ pytestmark = pytest.mark.skipif(not kernel.available(), reason="compiled loop un
 def _result(runner: TrialRunner, fast: bool) -> dict:
     runner.quiet.enabled = fast
     chunks = 0
-    chunk = runner._chunk
+    check = chunk_check.check_chunk
 
     def counted(*args):
         nonlocal chunks
         chunks += 1
-        return chunk(*args)
+        return check(*args)
 
-    runner._chunk = counted  # type: ignore[method-assign]
-    out = runner.run().to_dict()
+    chunk_check.check_chunk = counted
+    try:
+        out = runner.run().to_dict()
+    finally:
+        chunk_check.check_chunk = check
     out.pop("wall_time_s")
     out["python_chunks"] = chunks
     return out

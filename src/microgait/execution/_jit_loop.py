@@ -113,7 +113,7 @@ def forbidden_contact(quiet):
 @numba.njit(nogil=True, cache=True)
 def chunk_is_quiet(b, sens, quiet):
     """Whether the monitoring chunk that ends at stride step ``b`` provably does nothing:
-    the trial's Python chunk (:meth:`TrialRunner._chunk`) would change no state and raise
+    the trial's Python chunk (:func:`~microgait.execution.chunk_check.check_chunk`) would change no state and raise
     nothing, so the loop may go on without it. Each test mirrors one of that chunk's
     checks and answers False (let Python look) whenever it cannot prove the outcome:
 
@@ -211,7 +211,7 @@ def step_loop(s0, s1, stride, records, mj, law, watch, quiet):
     ``F_WATCH`` flag the loop does not look: it runs to ``s1`` and returns status 2 when
     ``s1`` ends a chunk (the caller then stops at every chunk end).
 
-    Per step, as the Python loop of :meth:`TrialRunner._execute` does it: the command
+    Per step, as the Python loop of :func:`~microgait.execution.stride_run.execute_stride` does it: the command
     ``q_des[s] + correction``, ``mj_step1``, the computed-torque law of
     :mod:`microgait.control.computed_torque` (its own two functions, compiled), ``mj_step2``,
     the counters, the rows of the stride's buffers.

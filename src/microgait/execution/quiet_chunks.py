@@ -2,7 +2,7 @@
 
 Most 10 ms chunks of a trial change nothing: every stance gripper touches its rail, no
 forbidden contact exists, and the wrench monitor's Lipschitz bound proves the margin is
-no new minimum and no failure, so :meth:`TrialRunner._chunk` runs its Python only to
+no new minimum and no failure, so :func:`~microgait.execution.chunk_check.check_chunk` runs its Python only to
 find that. :func:`~microgait.execution._jit_loop.chunk_is_quiet` makes the same tests in
 the compiled loop, on the same buffers and MuJoCo arrays, and hands a chunk to Python
 only when one of them cannot be proven; the trial's results are therefore the same to
@@ -20,6 +20,7 @@ from __future__ import annotations
 import ctypes
 import math
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
@@ -28,9 +29,13 @@ from microgait.execution import _quiet_layout as jit
 from microgait.execution.collisions import OTHER_OWNER, RAIL_OWNER, CollisionWatch
 from microgait.execution.kernel import contact_layout, data_view
 from microgait.execution.monitor import GraspMonitor, WrenchMonitor
+from microgait.execution.options import CHUNK_STEPS
 from microgait.execution.recorder import StrideRecorder
 from microgait.execution.wrench_check import WrenchCheck
 from microgait.robots.mjcf import RobotIndex
+
+if TYPE_CHECKING:
+    from microgait.execution.trial import TrialRunner
 
 #: every how many chunks a trial with a wall-time budget and no progress callback
 #: stops to read the clock (a timeout fires up to this many 10 ms chunks later)
@@ -122,6 +127,36 @@ class QuietChunks:
             self.history,
         )
         self._owners = (model, data)  # the views' memory stays alive
+
+    @classmethod
+    def of(cls, runner: TrialRunner, compiled: bool) -> QuietChunks:
+        """The tables of a trial; the fast path is on where the loop is compiled and no
+        option needs every chunk (a disturbance, the time series, frames). A trial stops
+        at the progress reports' chunks when it reports progress, every
+        ``WALL_CLOCK_CHUNKS`` chunks when it has a wall-clock budget."""
+        opts = runner.options
+        if opts.progress:
+            stop_every = runner.progress_steps
+        elif opts.wall_time_budget_s is not None:
+            stop_every = WALL_CLOCK_CHUNKS * CHUNK_STEPS
+        else:
+            stop_every = 0
+        return cls(
+            runner.model,
+            runner.data,
+            runner.index,
+            runner.recorder,
+            runner.collisions,
+            runner.grippers.stance,
+            runner.x_start,
+            opts.traversal_m,
+            CHUNK_STEPS,
+            stop_every,
+            enabled=compiled
+            and runner.disturbance is None
+            and not opts.record_every
+            and opts.frame_callback is None,
+        )
 
     def start_stride(self, recorder: StrideRecorder, sim_budget_s: float | None) -> None:
         """A stride begins: the recorder's momentum tail and the simulated-time budget
