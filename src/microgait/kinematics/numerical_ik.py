@@ -37,7 +37,7 @@ from microgait.kinematics.dls_iteration import (
 )
 from microgait.kinematics.ik import IKResult
 from microgait.kinematics.limb import LimbKinematics, conditionings
-from microgait.robots.spec import LimbSpec
+from microgait.robots.limb_spec import LimbSpec
 
 __all__ = [
     "COLD_ITERATIONS",

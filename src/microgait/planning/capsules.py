@@ -31,7 +31,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from microgait.robots.spec import LimbSpec, RobotSpec
+from microgait.robots.limb_spec import LimbSpec
+from microgait.robots.spec import RobotSpec
 
 #: Link 3 capsule radius as a fraction of ``link_radius_m`` (as in the MJCF).
 LINK3_RADIUS_FACTOR = 0.6

@@ -14,6 +14,7 @@ import math
 import mujoco
 
 from microgait.robots.inertia import combine, solid_sphere
+from microgait.robots.limb_spec import LimbSpec
 from microgait.robots.mjcf_conventions import (
     GRIPPER_BODY_CONAFFINITY,
     GRIPPER_BODY_CONTYPE,
@@ -23,7 +24,7 @@ from microgait.robots.mjcf_conventions import (
     gripper_body_name,
     set_inertial,
 )
-from microgait.robots.spec import LimbSpec, RobotSpec
+from microgait.robots.spec import RobotSpec
 
 _GRIPPER_RGBA = (0.9, 0.55, 0.1, 1.0)
 #: Radius of the touch-sensor site, as a multiple of the gripper sphere radius.

@@ -14,7 +14,9 @@ import math
 import mujoco
 import numpy as np
 
+from microgait.robots.fields import AXIS_VECTORS
 from microgait.robots.inertia import combine, rod, solid_sphere
+from microgait.robots.limb_spec import LimbSpec
 from microgait.robots.mjcf_conventions import (
     BODY_CONAFFINITY,
     BODY_CONTYPE,
@@ -25,7 +27,7 @@ from microgait.robots.mjcf_conventions import (
     set_inertial,
 )
 from microgait.robots.mjcf_gripper import add_gripper
-from microgait.robots.spec import AXIS_VECTORS, LimbSpec, RobotSpec
+from microgait.robots.spec import RobotSpec
 
 _LINK_RGBA = (0.55, 0.6, 0.65, 1.0)
 _MOTOR_RGBA = (0.25, 0.3, 0.35, 1.0)
