@@ -17,7 +17,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from microgait.execution import kernel
+from microgait.execution import kernel, mj_layout
 from microgait.execution.trial import TrialOptions, TrialRunner
 from microgait.planning.gait import condition_params
 from microgait.robots import load_robot
@@ -34,7 +34,7 @@ def test_warning_counters_read_through_the_offset() -> None:
     )
     data = mujoco.MjData(model)
     raw = (ctypes.c_int * (2 * len(data.warning))).from_address(
-        data._address + kernel.warning_offset()
+        data._address + mj_layout.warning_offset()
     )
     assert all(v == 0 for v in raw)
     data.qvel[0] = math.nan  # MuJoCo itself counts the bad state

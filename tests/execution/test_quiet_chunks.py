@@ -13,7 +13,7 @@ import ctypes
 import mujoco
 import pytest
 
-from microgait.execution import chunk_check, kernel
+from microgait.execution import chunk_check, kernel, mj_layout
 from microgait.execution._jit_loop import forbidden_contact
 from microgait.execution.trial import TrialOptions, TrialRunner
 from microgait.planning.gait import condition_params
@@ -124,14 +124,14 @@ def test_the_views_read_what_the_bindings_read() -> None:
     contact_ptr, ncon, arena0, time = q[11][0], q[12][0], q[13], q[17][0]
     assert ncon == data.ncon > 0
     assert time == data.time
-    size, dist_at, geom_at = kernel.contact_layout()
+    size, dist_at, geom_at = mj_layout.contact_layout()
     start = contact_ptr - arena0
     for i in range(data.ncon):
         at = start + i * size
         assert q[9][(at + dist_at) // 8] == data.contact.dist[i]
         g = (at + geom_at) // 4
         assert [q[10][g], q[10][g + 1]] == list(data.contact.geom[i])
-    view = kernel.data_view(data, "time", ctypes.c_double)
+    view = mj_layout.data_view(data, "time", ctypes.c_double)
     data.time = 12.5
     assert view[0] == 12.5
 

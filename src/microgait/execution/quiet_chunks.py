@@ -27,8 +27,9 @@ import numpy as np
 
 from microgait.execution import _quiet_layout as jit
 from microgait.execution.collisions import OTHER_OWNER, RAIL_OWNER, CollisionWatch
-from microgait.execution.kernel import contact_layout, data_view
-from microgait.execution.monitor import GraspMonitor, WrenchMonitor
+from microgait.execution.grasp_monitor import GraspMonitor
+from microgait.execution.mj_layout import contact_layout, data_view
+from microgait.execution.monitor import WrenchMonitor
 from microgait.execution.options import CHUNK_STEPS
 from microgait.execution.recorder import StrideRecorder
 from microgait.execution.wrench_check import WrenchCheck

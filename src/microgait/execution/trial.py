@@ -27,9 +27,10 @@ from microgait.courses.anchors import Anchor
 from microgait.execution import kernel, stride_run
 from microgait.execution.collisions import CollisionWatch
 from microgait.execution.feedback import SwingFeedback
+from microgait.execution.grasp_monitor import GraspMonitor
 from microgait.execution.grippers import GripperCycle
 from microgait.execution.kernel import PythonStepLoop, StepLoop
-from microgait.execution.monitor import GraspMonitor, MonitorSettings, WrenchMonitor
+from microgait.execution.monitor import MonitorSettings, WrenchMonitor
 from microgait.execution.options import (
     CHUNK_STEPS,
     SIM_BUDGET_FACTOR,

@@ -18,14 +18,13 @@ candidate swing order are cheap.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from functools import cached_property
 
-import numba
 import numpy as np
 
 from microgait.constants import DEFAULT_SINGULARITY_THRESHOLD
+from microgait.kinematics.ik_kernels import branches_many, fit_branches, solve_one_target
 from microgait.kinematics.limb import LimbKinematics, conditionings
 from microgait.robots.spec import LimbSpec
 
@@ -50,9 +49,6 @@ class IKResult:
     reason: str | None
     conditioning: float
     near_singular: bool
-
-
-_TWO_PI = 2.0 * math.pi
 
 
 class LimbIK:
@@ -136,11 +132,11 @@ class LimbIK:
     # -- vectorized -------------------------------------------------------------------
     def _branches(self, P: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """All 8 closed-form branches for many targets: (n, 8, 6) angles, (n,) reachable
-        (compiled, :func:`_branch_row`)."""
-        return _branches_many(
+        (compiled, :func:`branch_row`)."""
+        return branches_many(
             np.ascontiguousarray(P, dtype=float),
             np.ascontiguousarray(R, dtype=float),
-            self._scalar,
+            self.constants,
             self._wrist,
         )
 
@@ -178,18 +174,18 @@ class LimbIK:
         Returns:
             q (6,) [rad], or None when no branch is reachable inside the limits.
         """
-        ok, q = _solve_one(
+        ok, q = solve_one_target(
             np.asarray(position, dtype=float),
             np.asarray(rotation, dtype=float),
             np.asarray(q_ref, dtype=float),
-            self._scalar,
+            self.constants,
             self._wrist,
         )
         return q if ok else None
 
     @cached_property
-    def _scalar(self) -> np.ndarray:
-        """The limb's constants in one array for :func:`_solve_one`: lengths (3), hip
+    def constants(self) -> np.ndarray:
+        """The limb's constants in one array for :func:`solve_one_target`: lengths (3), hip
         (3), mount rotation (9, row-major), a1, a2, a1 x a2, the plane direction (3
         each), lower and upper limits with the fitting tolerance (6 each), the wrist
         parity."""
@@ -241,7 +237,7 @@ class LimbIK:
 
     def _fit(self, branches: np.ndarray, q_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Every branch 2-pi unwrapped per joint into the limits, nearest to ``q_ref``
-        (:func:`_fit_branches`).
+        (:func:`fit_branches`).
 
         Returns:
             fitted (n, 8, 6) [rad] and valid (n, 8): every joint fits.
@@ -252,7 +248,7 @@ class LimbIK:
     def _fit_cost(self, branches: np.ndarray, q_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         n = len(branches)
         ref = np.ascontiguousarray(np.broadcast_to(np.asarray(q_ref, dtype=float), (n, 6)))
-        out: tuple[np.ndarray, np.ndarray] = _fit_branches(
+        out: tuple[np.ndarray, np.ndarray] = fit_branches(
             np.ascontiguousarray(branches, dtype=float), ref, self._lo, self._hi
         )
         return out
@@ -276,180 +272,3 @@ class LimbIK:
         if ok.any():
             cond[ok] = conditionings(self.kin, q[ok])
         return cond
-
-
-_TWO_PI_F = 2.0 * np.pi
-
-
-@numba.njit(cache=True, nogil=True)
-def _fit_branches(
-    branches: np.ndarray, ref: np.ndarray, lo: np.ndarray, hi: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Every branch fitted into the joint limits nearest to its row's reference.
-
-    Per joint: the angle unwrapped to within pi of the reference (``base``) if it is
-    inside the limits (it is then the nearest), else ``base - 2 pi`` or ``base + 2 pi``,
-    whichever is inside and nearer (``base - 2 pi`` on a tie). The cost of a branch is its
-    squared distance to the reference, inf when some joint fits nowhere.
-
-    Args:
-        branches: (n, b, j) angles [rad]; ref: (n, j) references [rad]; lo, hi: (j,)
-            limits with their tolerance [rad].
-
-    Returns:
-        fitted (n, b, j) [rad] and cost (n, b) [rad^2].
-    """
-    n, nb, nj = branches.shape
-    fitted = np.empty((n, nb, nj))
-    cost = np.empty((n, nb))
-    for r in range(n):
-        for b in range(nb):
-            total = 0.0
-            valid = True
-            for j in range(nj):
-                q0 = ref[r, j]
-                base = q0 + ((branches[r, b, j] - q0 + np.pi) % _TWO_PI_F - np.pi)
-                minus = base - _TWO_PI_F
-                plus = base + _TWO_PI_F
-                in_base = base >= lo[j] and base <= hi[j]
-                in_minus = minus >= lo[j] and minus <= hi[j]
-                in_plus = plus >= lo[j] and plus <= hi[j]
-                if in_base:
-                    angle = base
-                elif in_minus and not (in_plus and abs(plus - q0) < abs(minus - q0)):
-                    angle = minus
-                else:
-                    angle = plus
-                    valid = valid and in_plus
-                fitted[r, b, j] = angle
-                d = angle - q0
-                total += d * d
-            cost[r, b] = total if valid else np.inf
-    return fitted, cost
-
-
-@numba.njit(cache=True, nogil=True)
-def _rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:
-    """:func:`~microgait.kinematics.rotation.axis_rotation_lists`, compiled (the same
-    operations in the same order)."""
-    c, s = math.cos(angle), math.sin(angle)
-    x, y, z = axis[0], axis[1], axis[2]
-    t = 1.0 - c
-    out = np.empty((3, 3))
-    out[0, 0], out[0, 1], out[0, 2] = c + t * x * x, t * x * y - s * z, t * x * z + s * y
-    out[1, 0], out[1, 1], out[1, 2] = t * x * y + s * z, c + t * y * y, t * y * z - s * x
-    out[2, 0], out[2, 1], out[2, 2] = t * x * z - s * y, t * y * z + s * x, c + t * z * z
-    return out
-
-
-@numba.njit(cache=True, nogil=True)
-def _branch_row(
-    position: np.ndarray, rotation: np.ndarray, k: np.ndarray, wrist: np.ndarray, out: np.ndarray
-) -> bool:
-    """The eight closed-form branches of one target into ``out`` (8, 6), in the order
-    q1 (two), q3 (elbow up, down), wrist (two); returns whether the wrist centre is in
-    reach for both q1 (out of reach the planar cosine is clipped, as a limit). ``k`` is
-    :attr:`LimbIK._scalar`."""
-    L1, L2, L3 = k[0], k[1], k[2]
-    hip, Rm = k[3:6], k[6:15].reshape(3, 3)
-    a1, a2, a1xa2, plane_u = k[15:18], k[18:21], k[21:24], k[24:27]
-    eps = k[39]
-    P = position - hip
-    p = np.empty(3)
-    Rl = np.empty((3, 3))
-    for j in range(3):
-        p[j] = P[0] * Rm[0, j] + P[1] * Rm[1, j] + P[2] * Rm[2, j]
-        for col in range(3):
-            Rl[j, col] = (
-                Rm[0, j] * rotation[0, col]
-                + Rm[1, j] * rotation[1, col]
-                + Rm[2, j] * rotation[2, col]
-            )
-    w = np.empty(3)
-    for m in range(3):
-        w[m] = p[m] + L3 * Rl[m, 2]
-    A = w[0] * a2[0] + w[1] * a2[1] + w[2] * a2[2]
-    B = w[0] * a1xa2[0] + w[1] * a1xa2[1] + w[2] * a1xa2[2]
-    a1w = w[0] * a1[0] + w[1] * a1[1] + w[2] * a1[2]
-    cross = np.empty(3)
-    cross[0] = a1[1] * w[2] - a1[2] * w[1]
-    cross[1] = a1[2] * w[0] - a1[0] * w[2]
-    cross[2] = a1[0] * w[1] - a1[1] * w[0]
-    i, j, kk = wrist[0], wrist[1], wrist[2]
-    reachable = True
-    n = 0
-    w1 = np.empty(3)
-    M = np.empty((3, 3))
-    R3 = np.empty((3, 3))
-    for q1 in (math.atan2(-A, B), math.atan2(A, -B)):
-        c, s = math.cos(q1), math.sin(q1)
-        for m in range(3):
-            w1[m] = w[m] * c - cross[m] * s + a1w * (1.0 - c) * a1[m]
-        X = w1[0] * plane_u[0] + w1[1] * plane_u[1] + w1[2] * plane_u[2]
-        Z = w1[2]
-        c3 = (X * X + Z * Z - L1 * L1 - L2 * L2) / (2.0 * L1 * L2)
-        if abs(c3) > 1.0:
-            reachable = False
-            c3 = min(1.0, max(-1.0, c3))
-        phi = math.atan2(-X, -Z)
-        R1 = _rotation_about(a1, q1)
-        for q3 in (math.acos(c3), -math.acos(c3)):
-            q2 = phi - math.atan2(L2 * math.sin(q3), L1 + L2 * math.cos(q3))
-            R2 = _rotation_about(a2, q2 + q3)
-            for r in range(3):
-                for cc in range(3):
-                    R3[r, cc] = R1[r, 0] * R2[0, cc] + R1[r, 1] * R2[1, cc] + R1[r, 2] * R2[2, cc]
-            for r in range(3):
-                for cc in range(3):
-                    M[r, cc] = R3[0, r] * Rl[0, cc] + R3[1, r] * Rl[1, cc] + R3[2, r] * Rl[2, cc]
-            wa = math.atan2(-eps * M[j, kk], M[kk, kk])
-            wb = math.asin(min(1.0, max(-1.0, eps * M[i, kk])))
-            wc = math.atan2(-eps * M[i, j], M[i, i])
-            out[n, 0], out[n, 1], out[n, 2] = q1, q2, q3
-            out[n, 3], out[n, 4], out[n, 5] = wa, wb, wc
-            out[n + 1, 0], out[n + 1, 1], out[n + 1, 2] = q1, q2, q3
-            out[n + 1, 3] = wa + math.pi
-            out[n + 1, 4] = math.pi - wb
-            out[n + 1, 5] = wc + math.pi
-            n += 2
-    return reachable
-
-
-@numba.njit(cache=True, nogil=True)
-def _branches_many(
-    positions: np.ndarray, rotations: np.ndarray, k: np.ndarray, wrist: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`_branch_row` of many targets: (n, 8, 6) angles and (n,) reachable."""
-    n = positions.shape[0]
-    out = np.empty((n, 8, 6))
-    reachable = np.empty(n, dtype=np.bool_)
-    for r in range(n):
-        reachable[r] = _branch_row(positions[r], rotations[r], k, wrist, out[r])
-    return out, reachable
-
-
-@numba.njit(cache=True, nogil=True)
-def _solve_one(
-    position: np.ndarray,
-    rotation: np.ndarray,
-    q_ref: np.ndarray,
-    k: np.ndarray,
-    wrist: np.ndarray,
-) -> tuple[bool, np.ndarray]:
-    """:meth:`LimbIK.solve_many` for one target, compiled (the 1 kHz loop's swing
-    feedback calls it for single targets): the branches of :func:`_branch_row`, each
-    fitted into the limits by :func:`_fit_branches`, the first of least cost wins;
-    ``(False, q)`` when the wrist centre is out of reach or no branch fits."""
-    branches = np.empty((1, 8, 6))
-    if not _branch_row(position, rotation, k, wrist, branches[0]):
-        return False, branches[0, 0]
-    lo, hi = k[27:33], k[33:39]
-    fitted, cost = _fit_branches(branches, q_ref.reshape(1, 6), lo, hi)
-    best = -1
-    best_cost = np.inf
-    for b in range(8):
-        if cost[0, b] < best_cost:
-            best, best_cost = b, cost[0, b]
-    if best < 0:
-        return False, branches[0, 0]
-    return True, fitted[0, best].copy()
