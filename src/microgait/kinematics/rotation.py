@@ -3,7 +3,7 @@ the rotation vector between two frames (the slerps' axis).
 
 All three compute ``R = I cos(q) + K sin(q) + k k^T (1 - cos(q))`` with ``K`` the
 cross-product matrix of the axis ``k``: :func:`axis_rotation` for one angle (the
-reference), :func:`axis_rotations` for arrays of angles (the planner's vectorized paths)
+reference; :data:`axis_rotation_compiled` is the same source compiled, for numba kernels), :func:`axis_rotations` for arrays of angles (the planner's vectorized paths)
 and :func:`axis_rotation_lists` in plain floats (the 1 kHz loop's single IK calls, where
 numpy's per-call overhead costs more than the arithmetic). ``tests/kinematics`` checks
 them against each other and against scipy's rotation vectors. :func:`relative_rotvec` is
@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 
 
@@ -38,6 +39,10 @@ def axis_rotation(axis: np.ndarray, angle: float) -> np.ndarray:
             [z * x * C - y * s, z * y * C + x * s, c + z * z * C],
         ]
     )
+
+
+axis_rotation_compiled = numba.njit(cache=True, nogil=True)(axis_rotation)
+""":func:`axis_rotation` compiled by numba (the same source), for compiled kernels."""
 
 
 def axis_rotations(axis: np.ndarray, angles: np.ndarray) -> np.ndarray:

@@ -31,6 +31,7 @@ from microgait.planning.gait import GaitParams
 from microgait.planning.swing import SwingPlan, plan_swing
 from microgait.robots.spec import RobotSpec
 from microgait.wrench import ContactModel, DisturbanceDirections, ScoreParams, score_configurations
+from microgait.wrench.directions import unit_row_groups
 
 if TYPE_CHECKING:
     from microgait.courses.anchors import Anchor
@@ -219,22 +220,13 @@ class OrderScorer:
         R = base_R[owner]  # (J, 3, 3), one per (configuration, swinging limb)
         force = np.array(forces)
         torque = np.cross(np.array(points) - base_p[owner][:, None, :], force)
-        force_b = np.einsum("jki,jil->jkl", force, R)
-        torque_b = np.einsum("jki,jil->jkl", torque, R)
-        out: list[DisturbanceDirections | None] = []
-        first = 0
-        for count in counts:
-            if count:
-                rows = slice(first, first + count)
-                out.append(
-                    DisturbanceDirections(
-                        force_b[rows].reshape(-1, 3), torque_b[rows].reshape(-1, 3)
-                    )
-                )
-            else:
-                out.append(None)
-            first += count
-        return out
+        force_b = np.einsum("jki,jil->jkl", force, R).reshape(-1, 3)
+        torque_b = np.einsum("jki,jil->jkl", torque, R).reshape(-1, 3)
+        sizes = [count * force.shape[1] for count in counts if count]
+        unit = iter(zip(unit_row_groups(force_b, sizes), unit_row_groups(torque_b, sizes)))
+        return [
+            DisturbanceDirections.of_unit_rows(*next(unit)) if count else None for count in counts
+        ]
 
     def _score_many(self, jobs: Sequence[ScoreJob]) -> list[list[Configuration]]:
         """Score the configurations of many schedules in one batched call.

@@ -106,6 +106,8 @@ class SwingPlan:
             runs over ``[stage_times[k-1], stage_times[k]]``.
         stage_distances: (5,) travel of each stage [m], zero for σ1 and σ5.
         transit: the σ3 curve (:class:`~microgait.planning.swing_transit.TransitCurve`).
+        kernel_args: the plan as the compiled sampling takes it (stage times, straight-stage
+            ends, held rotations, the transit's world rotation vector).
         peak_speed_m_s: largest end-effector speed over the swing [m/s] (computed on
             first use: the planner sizes swings with :meth:`min_duration` and never
             needs it, and its search is most of a swing's construction cost).
@@ -128,6 +130,9 @@ class SwingPlan:
     stage_times: FloatArray = field(init=False)
     stage_distances: FloatArray = field(init=False)
     transit: TransitCurve = field(init=False, repr=False)
+    kernel_args: tuple[FloatArray, FloatArray, FloatArray, FloatArray] = field(
+        init=False, repr=False
+    )
 
     def __post_init__(self) -> None:
         p_s = as_position(self.p_start, "p_start")
@@ -181,6 +186,11 @@ class SwingPlan:
         }
         for name, value in resolved.items():
             object.__setattr__(self, name, value)
+        ends = np.array(
+            [p_s, self.retreat_end_position, self.approach_start_position, self.final_position]
+        )
+        kernel_args = (np.array(times), ends, np.array([R_s, R_t]), transit.rotvec_world)
+        object.__setattr__(self, "kernel_args", kernel_args)
 
     @cached_property
     def peak_speed_m_s(self) -> float:

@@ -11,18 +11,19 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from microgait.planning._validation import as_times
 from microgait.planning.swing_stages import (
-    APPROACH,
     GRASP,
     RELEASE,
     RETREAT,
     TRANSIT,
-    quintic_rest_to_rest,
+    quintic_point,
 )
+from microgait.planning.swing_transit import transit_state
 
 if TYPE_CHECKING:
     from microgait.planning.swing import SwingPlan
@@ -54,6 +55,11 @@ class SwingSamples:
 def sample_swing(plan: SwingPlan, t: ArrayLike) -> SwingSamples:
     """End-effector states of ``plan`` at times ``t`` (:meth:`SwingPlan.sample`).
 
+    One compiled pass over the samples (:func:`_sample_kernel`): each time is clipped,
+    located in its stage and mapped to the stage's quintic parameter; the holds stay at
+    rest, the straight stages move along their line at the stage's fixed rotation and the
+    transit follows :func:`~microgait.planning.swing_transit.transit_state`.
+
     Args:
         plan: the timed swing.
         t: scalar or (n,) times from the swing start [s]; clipped to ``[0, T_swing]``
@@ -62,89 +68,88 @@ def sample_swing(plan: SwingPlan, t: ArrayLike) -> SwingSamples:
     Returns:
         :class:`SwingSamples` with a leading axis of n samples.
     """
-    times = np.clip(as_times(t), 0.0, plan.swing_duration_s)
+    times = np.ascontiguousarray(as_times(t))
     n = times.shape[0]
-    stage = plan.stage_at(times)
-    durations = plan.stage_durations[stage - 1]
-    active = durations > 0.0
-    safe = np.where(active, durations, 1.0)
-    tau = np.where(active, (times - plan.stage_times[stage - 1]) / safe, 1.0)
-    u, du, d2u = quintic_rest_to_rest(np.clip(tau, 0.0, 1.0))
-    udot = np.where(active, du / safe, 0.0)
-    uddot = np.where(active, d2u / safe**2, 0.0)
-
-    positions = np.empty((n, 3))
-    rotations = np.empty((n, 3, 3))
-    velocities = np.zeros((n, 3))
-    accelerations = np.zeros((n, 3))
-    angular_velocity = np.zeros((n, 3))
-    angular_acceleration = np.zeros((n, 3))
-
-    hold_start = stage == RELEASE
-    positions[hold_start] = plan.p_start
-    rotations[hold_start] = plan.R_start
-
-    retreat = stage == RETREAT
-    fill_straight(
-        retreat,
-        (plan.p_start, plan.retreat_end_position, plan.R_start),
-        (u, udot, uddot),
-        (positions, rotations, velocities, accelerations),
+    out = SwingSamples(
+        positions=np.empty((n, 3)),
+        rotations=np.empty((n, 3, 3)),
+        velocities=np.empty((n, 3)),
+        accelerations=np.empty((n, 3)),
+        angular_velocity=np.empty((n, 3)),
+        angular_acceleration=np.empty((n, 3)),
     )
-
-    transit = stage == TRANSIT
-    if np.any(transit):
-        pos, rot, dp_du, d2p_du2 = plan.transit.evaluate(u[transit])
-        positions[transit] = pos
-        rotations[transit] = rot
-        velocities[transit] = dp_du * udot[transit, None]
-        accelerations[transit] = d2p_du2 * udot[transit, None] ** 2 + dp_du * uddot[transit, None]
-        angular_velocity[transit] = udot[transit, None] * plan.transit.rotvec_world
-        angular_acceleration[transit] = uddot[transit, None] * plan.transit.rotvec_world
-
-    approach = stage == APPROACH
-    fill_straight(
-        approach,
-        (plan.approach_start_position, plan.final_position, plan.R_target),
-        (u, udot, uddot),
-        (positions, rotations, velocities, accelerations),
+    _sample_kernel(
+        times,
+        plan.kernel_args,
+        plan.transit.kernel_args,
+        out.positions,
+        out.rotations,
+        out.velocities,
+        out.accelerations,
+        out.angular_velocity,
+        out.angular_acceleration,
     )
-
-    hold_end = stage == GRASP
-    positions[hold_end] = plan.final_position
-    rotations[hold_end] = plan.R_target
-
-    return SwingSamples(
-        positions=positions,
-        rotations=rotations,
-        velocities=velocities,
-        accelerations=accelerations,
-        angular_velocity=angular_velocity,
-        angular_acceleration=angular_acceleration,
-    )
+    return out
 
 
-def fill_straight(
-    mask: NDArray[np.bool_],
-    segment: tuple[FloatArray, FloatArray, FloatArray],
-    parameter: tuple[FloatArray, FloatArray, FloatArray],
-    out: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
+@numba.njit(cache=True, nogil=True)
+def _sample_kernel(
+    times: FloatArray,
+    swing: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
+    curve: tuple[FloatArray, FloatArray, FloatArray, FloatArray, float, float],
+    positions: FloatArray,
+    rotations: FloatArray,
+    velocities: FloatArray,
+    accelerations: FloatArray,
+    angular_velocity: FloatArray,
+    angular_acceleration: FloatArray,
 ) -> None:
-    """Write a straight stage into the masked rows of ``out``.
+    """The states of :func:`sample_swing`, one sample at a time.
 
-    Args:
-        mask: (n,) samples in this stage.
-        segment: begin (3,) [m], end (3,) [m] and the fixed rotation (3, 3).
-        parameter: u (n,) [-], u̇ (n,) [1/s], ü (n,) [1/s²].
-        out: positions (n, 3), rotations (n, 3, 3), velocities (n, 3),
-            accelerations (n, 3), written in place.
+    ``swing`` is the plan's stage times (6,), its straight-stage ends (4, 3) (retreat
+    start and end, approach start and end), its start and final rotations (2, 3, 3) and
+    the transit's world rotation vector (3,) (:attr:`SwingPlan.kernel_args`).
     """
-    begin, end, rotation = segment
-    u, udot, uddot = parameter
-    positions, rotations, velocities, accelerations = out
-    direction = end - begin
-    um = u[mask, None]
-    positions[mask] = (1.0 - um) * begin + um * end
-    rotations[mask] = rotation
-    velocities[mask] = udot[mask, None] * direction
-    accelerations[mask] = uddot[mask, None] * direction
+    stage_times, ends, held, rotvec_world = swing[0], swing[1], swing[2], swing[3]
+    total = stage_times[GRASP]
+    for row in range(times.shape[0]):
+        t = min(max(times[row], 0.0), total)
+        stage = RELEASE  # the stage that starts at or before t (T_swing belongs to σ5)
+        while stage < GRASP and stage_times[stage] <= t:
+            stage += 1
+        begin = stage_times[stage - 1]
+        duration = stage_times[stage] - begin
+        if duration > 0.0:
+            tau = min(max((t - begin) / duration, 0.0), 1.0)
+            u, du, d2u = quintic_point(tau)
+            udot, uddot = du / duration, d2u / duration**2
+        else:
+            u, udot, uddot = quintic_point(1.0)[0], 0.0, 0.0
+        for i in range(3):
+            angular_velocity[row, i] = 0.0
+            angular_acceleration[row, i] = 0.0
+        if stage == TRANSIT:
+            transit_state(curve, u, row, (positions, rotations, velocities, accelerations))
+            for i in range(3):
+                dp, d2p = velocities[row, i], accelerations[row, i]
+                velocities[row, i] = dp * udot
+                accelerations[row, i] = d2p * udot**2 + dp * uddot
+                angular_velocity[row, i] = udot * rotvec_world[i]
+                angular_acceleration[row, i] = uddot * rotvec_world[i]
+            continue
+        if stage == RELEASE or stage == GRASP:
+            side = 0 if stage == RELEASE else 1
+            rotations[row] = held[side]
+            for i in range(3):
+                positions[row, i] = ends[0, i] if side == 0 else ends[3, i]
+                velocities[row, i] = 0.0
+                accelerations[row, i] = 0.0
+            continue
+        side = 0 if stage == RETREAT else 1
+        rotations[row] = held[side]
+        for i in range(3):
+            a, b = ends[2 * side, i], ends[2 * side + 1, i]
+            direction = b - a
+            positions[row, i] = (1.0 - u) * a + u * b
+            velocities[row, i] = udot * direction
+            accelerations[row, i] = uddot * direction

@@ -9,6 +9,7 @@ the lengths and durations that size a swing (one-line ConfigErrors naming the fi
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -48,8 +49,26 @@ def quintic_rest_to_rest(tau: FloatArray) -> tuple[FloatArray, FloatArray, Float
         u (n,), du/dτ (n,) and d²u/dτ² (n,) [-]; ``u(0) = 0``, ``u(1) = 1`` exactly, both
         derivatives zero at both ends.
     """
+    tau = np.asarray(tau, dtype=np.float64)
+    u, du, d2u = _quintic_many(np.ascontiguousarray(tau).ravel())
+    return u.reshape(tau.shape), du.reshape(tau.shape), d2u.reshape(tau.shape)
+
+
+@numba.njit(cache=True, nogil=True)
+def quintic_point(tau: float) -> tuple[float, float, float]:
+    """:func:`quintic_rest_to_rest` at one ``τ`` (compiled; the sampling kernels call it)."""
     # u is monotone on [0, 1]; the clip only removes rounding past 1 next to τ = 1.
-    u = np.clip(tau**3 * (10.0 + tau * (-15.0 + 6.0 * tau)), 0.0, 1.0)
-    du = 30.0 * tau**2 * (1.0 - tau) ** 2
-    d2u = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau)
+    u = min(max(tau**3.0 * (10.0 + tau * (-15.0 + 6.0 * tau)), 0.0), 1.0)
+    rest = 1.0 - tau
+    du = 30.0 * (tau * tau) * (rest * rest)
+    d2u = 60.0 * tau * rest * (1.0 - 2.0 * tau)
+    return u, du, d2u
+
+
+@numba.njit(cache=True, nogil=True)
+def _quintic_many(tau: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    n = tau.shape[0]
+    u, du, d2u = np.empty(n), np.empty(n), np.empty(n)
+    for i in range(n):
+        u[i], du[i], d2u[i] = quintic_point(tau[i])
     return u, du, d2u

@@ -21,13 +21,15 @@ current and target grasp poses.
 
 from __future__ import annotations
 
+import math
 from functools import lru_cache
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import minimize_scalar
 
-from microgait.kinematics.rotation import relative_rotvec, rotvec_exp
+from microgait.kinematics.rotation import axis_rotation_compiled, relative_rotvec
 from microgait.planning.swing_stages import quintic_rest_to_rest
 
 FloatArray = NDArray[np.float64]
@@ -73,12 +75,22 @@ class TransitCurve:
     ) -> None:
         self.p_start = p_start
         self.R_start = R_start
-        self.delta = p_target - p_start
+        self.delta = np.array(p_target - p_start, dtype=np.float64)
         self.clearance_m = clearance_m
         self.lift_m = lift_m
         # the slerp R(u) = R_s exp(u [v]x), evaluated by Rodrigues' formula
         self.rotvec_body = relative_rotvec(R_start, R_target)
         self.rotvec_world = R_start @ self.rotvec_body
+        #: the curve as :func:`transit_state` takes it (writable contiguous copies: one
+        #: compiled signature whatever the flags of the arrays passed in)
+        self.kernel_args = (
+            np.array(p_start, dtype=np.float64),
+            np.array(R_start, dtype=np.float64),
+            self.delta,
+            self.rotvec_body,
+            float(clearance_m),
+            float(lift_m),
+        )
 
     def evaluate(self, u: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """Curve at path parameters ``u`` (n,).
@@ -92,24 +104,11 @@ class TransitCurve:
             positions (n, 3) [m], rotations (n, 3, 3), dp/du (n, 3) [m] and
             d²p/du² (n, 3) [m].
         """
+        u = np.ascontiguousarray(u, dtype=np.float64)
         n = u.shape[0]
-        rotations = self.R_start @ rotvec_exp(self.rotvec_body, u)
-        offset = np.zeros((n, 3))
-        offset[:, 2] = self.clearance_m + LIFT_PROFILE_PEAK * self.lift_m * u * (1.0 - u)
-        offset_du = np.zeros((n, 3))
-        offset_du[:, 2] = LIFT_PROFILE_PEAK * self.lift_m * (1.0 - 2.0 * u)
-        offset_du2 = np.zeros((n, 3))
-        offset_du2[:, 2] = -2.0 * LIFT_PROFILE_PEAK * self.lift_m
-        v = self.rotvec_body
-        v_cross_offset = np.cross(v, offset)
-        first_body = v_cross_offset + offset_du
-        second_body = np.cross(v, v_cross_offset) + 2.0 * np.cross(v, offset_du) + offset_du2
-        positions = (
-            self.p_start + u[:, None] * self.delta + np.einsum("nij,nj->ni", rotations, offset)
-        )
-        dp_du = self.delta + np.einsum("nij,nj->ni", rotations, first_body)
-        d2p_du2 = np.einsum("nij,nj->ni", rotations, second_body)
-        return positions, rotations, dp_du, d2p_du2
+        out = (np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)))
+        _transit_states(self.kernel_args, u, out)
+        return out
 
     def dp_du(self, u: FloatArray) -> FloatArray:
         """dp/du (n, 3) [m] at path parameters ``u`` (n,), as in :meth:`evaluate` but
@@ -160,3 +159,53 @@ class TransitCurve:
             options={"xatol": _PEAK_SEARCH_XATOL},
         )
         return max(float(values[best]), -float(refined.fun))
+
+
+@numba.njit(cache=True, nogil=True)
+def transit_state(
+    curve: tuple[FloatArray, FloatArray, FloatArray, FloatArray, float, float],
+    u: float,
+    row: int,
+    out: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
+) -> None:
+    """:meth:`TransitCurve.evaluate` at one ``u``, written into ``row`` of its four
+    outputs (compiled: the swing sampling calls it for every transit sample).
+
+    ``R(u) = R_s exp(u [v]x)`` by Rodrigues' formula (:func:`axis_rotation`); with
+    ``o = (0, 0, o_z)`` the body vectors are ``v x o + o' = (v_y o_z, -v_x o_z, o_z')`` and
+    ``v x (v x o) + 2 v x o' + o''`` written out the same way.
+    """
+    p_start, R_start, delta, v, clearance, lift = curve
+    positions, rotations, dp_du, d2p_du2 = out
+    angle = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+    E = axis_rotation_compiled(v / angle, u * angle) if angle > 0.0 else np.eye(3)
+    bump = LIFT_PROFILE_PEAK * lift
+    oz = clearance + bump * u * (1.0 - u)
+    doz = bump * (1.0 - 2.0 * u)
+    d2oz = -2.0 * bump
+    first = (v[1] * oz, -(v[0] * oz), doz)
+    second = (
+        v[2] * (v[0] * oz) + 2.0 * (v[1] * doz),
+        v[2] * (v[1] * oz) + 2.0 * -(v[0] * doz),
+        (v[0] * -(v[0] * oz) - v[1] * (v[1] * oz)) + d2oz,
+    )
+    for i in range(3):
+        for j in range(3):
+            rotations[row, i, j] = (
+                R_start[i, 0] * E[0, j] + R_start[i, 1] * E[1, j] + R_start[i, 2] * E[2, j]
+            )
+    for i in range(3):
+        R0, R1, R2 = rotations[row, i, 0], rotations[row, i, 1], rotations[row, i, 2]
+        positions[row, i] = p_start[i] + u * delta[i] + R2 * oz
+        dp_du[row, i] = delta[i] + (R0 * first[0] + R1 * first[1] + R2 * first[2])
+        d2p_du2[row, i] = R0 * second[0] + R1 * second[1] + R2 * second[2]
+
+
+@numba.njit(cache=True, nogil=True)
+def _transit_states(
+    curve: tuple[FloatArray, FloatArray, FloatArray, FloatArray, float, float],
+    u: FloatArray,
+    out: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
+) -> None:
+    for row in range(u.shape[0]):
+        transit_state(curve, u[row], row, out)

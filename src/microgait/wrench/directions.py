@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from functools import lru_cache
 
 import numpy as np
@@ -153,6 +154,32 @@ def unit_rows(directions: FloatArray | None, field: str, dim: int = 3) -> FloatA
         raise ConfigError(field, f"must have shape (m, {dim}), got {array.shape}")
     if not np.all(np.isfinite(array)):
         raise ConfigError(field, "must be finite")
-    norms = np.linalg.norm(array, axis=1)
+    return unit_row_groups(array, (array.shape[0],))[0]
+
+
+def unit_row_groups(rows: FloatArray, sizes: Sequence[int]) -> list[FloatArray]:
+    """:func:`unit_rows` of consecutive groups of rows that need no validation (finite,
+    (m, dim), e.g. computed by the planner), normalized in one pass.
+
+    Args:
+        rows: (sum(sizes), dim) finite rows.
+        sizes: rows per group, in order.
+
+    Returns:
+        per group, its (m', dim) unit rows (zero-norm rows dropped; views of one array
+        where a group has none).
+    """
+    norms = np.linalg.norm(rows, axis=1)
     keep = norms > 0.0
-    return array[keep] / norms[keep, None]
+    unit = rows / np.where(keep, norms, 1.0)[:, None]
+    zero = np.flatnonzero(~keep)
+    out = []
+    first = 0
+    for size in sizes:
+        block = slice(first, first + size)
+        if zero.size and np.any((zero >= first) & (zero < first + size)):
+            out.append(unit[block][keep[block]])
+        else:
+            out.append(unit[block])
+        first += size
+    return out

@@ -107,6 +107,15 @@ class DisturbanceDirections:
         object.__setattr__(self, "force", unit_rows(self.force, "force"))
         object.__setattr__(self, "torque", unit_rows(self.torque, "torque"))
 
+    @classmethod
+    def of_unit_rows(cls, force: FloatArray, torque: FloatArray) -> DisturbanceDirections:
+        """The set of rows that are unit already (:func:`~microgait.wrench.directions.unit_row_groups`
+        of the planner's own directions), without validating them again."""
+        out = object.__new__(cls)
+        object.__setattr__(out, "force", force)
+        object.__setattr__(out, "torque", torque)
+        return out
+
 
 @dataclass(frozen=True)
 class Score:
