@@ -80,14 +80,21 @@ def load_robot(robot: str | Path | RobotSpec) -> RobotSpec:
     return load(robot)
 
 
-def conditions() -> dict[str, dict[str, Any]]:
-    """The study's gait conditions: name -> the gait parameters it changes from the baseline.
+def conditions(n_limbs: int | None = None) -> dict[str, dict[str, Any]]:
+    """Gait conditions: name -> the gait parameters it changes from the baseline.
 
     ``baseline`` changes nothing; each other condition changes one thing (methods.tex):
     ``{"baseline": {}, "amble": {"swing_order": "amble"}, ...}``. A fresh copy each call.
-    """
-    from microgait.planning.gait import CONDITIONS
 
+    Args:
+        n_limbs: None for the paper's eight (a quadruped study's conditions); a limb
+            count for every named condition that applies to such a robot (a hexapod has
+            ``tripod``, ``ripple`` and ``wave`` and no ``amble`` or ``trot``).
+    """
+    from microgait.planning.gait import CONDITIONS, conditions_for
+
+    if n_limbs is not None:
+        return conditions_for(n_limbs)
     return {name: dict(changes) for name, changes in CONDITIONS.items()}
 
 

@@ -120,6 +120,14 @@ def test_conditions_are_the_study_conditions_and_a_copy() -> None:
     assert isinstance(gait, microgait.GaitParams)
 
 
+def test_conditions_of_a_limb_count() -> None:
+    quadruped, hexapod = microgait.conditions(4), microgait.conditions(6)
+    assert quadruped == CONDITIONS
+    assert {"tripod", "ripple", "wave"} <= set(hexapod)
+    assert not {"amble", "trot"} & set(hexapod)
+    assert set(hexapod) - {"tripod", "ripple", "wave"} == set(CONDITIONS) - {"amble", "trot"}
+
+
 def test_build_scene_from_a_seed_or_a_course() -> None:
     course = microgait.generate_course(3)
     scene = microgait.build_scene("ypp", course, base_height_m=0.7)

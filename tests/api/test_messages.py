@@ -23,7 +23,7 @@ from study_fakes import fake_trial
 import microgait.study.runner as runner
 from microgait.cli import main
 from microgait.errors import StudyInterrupted
-from microgait.planning.gait import CONDITIONS, GaitParams
+from microgait.planning.gait import ALL_CONDITIONS, GaitParams
 from microgait.study.config import apply_overrides, default_study
 from microgait.study.executors import SerialExecutor
 
@@ -72,8 +72,9 @@ def test_help_lists_the_conditions(command: str, option: str) -> None:
     assert result.exit_code == 0
     text = re.sub(r"-\s+", "-", " ".join(result.output.split()))  # help text wraps, at "-" too
     assert option in text
-    for name in CONDITIONS:
+    for name in ALL_CONDITIONS:
         assert name in text, name
+    assert "tripod (6 limbs)" in text and "amble (4 limbs)" in text
 
 
 # -- output paths are checked before the trial ---------------------------------------------

@@ -170,9 +170,17 @@ def _parse_set(items: tuple[str, ...]) -> dict[str, Any]:
 
 
 def _condition_names() -> str:
-    from microgait.api import conditions
+    from microgait.planning.gait import ALL_CONDITIONS, CONDITION_LIMB_COUNTS
 
-    return ", ".join(conditions())
+    return ", ".join(
+        name
+        + (
+            f" ({'/'.join(map(str, CONDITION_LIMB_COUNTS[name]))} limbs)"
+            if name in CONDITION_LIMB_COUNTS
+            else ""
+        )
+        for name in ALL_CONDITIONS
+    )
 
 
 class _LazyHelpOption(click.Option):

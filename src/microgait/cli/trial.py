@@ -24,7 +24,10 @@ from microgait.errors import ConfigError, KinematicsError
 
 @main.command()
 @click.option(
-    "--robot", "robot_name", required=True, help="Built-in robot (ypp, rpp) or a robot TOML file."
+    "--robot",
+    "robot_name",
+    required=True,
+    help="Built-in robot (ypp, rpp, hex6, ypp7) or a robot TOML file.",
 )
 @click.option("--course-seed", required=True, callback=_seed, help="Course seed.")
 @click.option(

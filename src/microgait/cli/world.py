@@ -39,7 +39,10 @@ def course(seed: int, as_json: bool) -> None:
 
 @main.command()
 @click.option(
-    "--robot", "robot_name", required=True, help="Built-in robot (ypp, rpp) or a robot TOML file."
+    "--robot",
+    "robot_name",
+    required=True,
+    help="Built-in robot (ypp, rpp, hex6, ypp7) or a robot TOML file.",
 )
 @click.option("--course-seed", required=True, callback=_seed, help="Course seed.")
 @click.option(
@@ -72,7 +75,10 @@ def scene(robot_name: str, course_seed: int, base_height: float, out: Path) -> N
 
 @main.command()
 @click.option(
-    "--robot", "robot_name", required=True, help="Built-in robot (ypp, rpp) or a robot TOML file."
+    "--robot",
+    "robot_name",
+    required=True,
+    help="Built-in robot (ypp, rpp, hex6, ypp7) or a robot TOML file.",
 )
 @click.option(
     "--format",
