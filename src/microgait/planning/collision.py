@@ -21,8 +21,10 @@ on the base pose, so every point lives in the base frame.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from microgait.kinematics.limb import ChainPoints
@@ -34,7 +36,6 @@ from microgait.planning.capsules import (
     robot_capsules,
 )
 from microgait.planning.distances import (
-    component_dot,
     point_box_distances,
     point_box_sq,
     point_segment_distances,
@@ -63,10 +64,6 @@ __all__ = [
 
 #: Name of the base box in pair names.
 BASE_NAME = "base"
-
-#: Samples evaluated together: keeps the temporaries small (cache-resident, no fresh
-#: page faults), which is several times faster than one pass over long motions.
-_CHUNK_SAMPLES = 64
 
 
 @dataclass(frozen=True)
@@ -155,7 +152,17 @@ class SelfCollisionChecker:
         radii += [radius[i] for i in seg_base + ball_base]
         self.pair_names: tuple[tuple[str, str], ...] = tuple(names)
         self._pair_radii = np.array(radii)
-        self.chunk_size = _CHUNK_SAMPLES
+        # every pair as (kind, first point, second point, third point, fourth point), in
+        # the column order; kinds as in _clearance_kernel
+        rows = [(0, *idx) for idx in zip(*self._ss)]
+        rows += [(1, a, b, x, 0) for a, b, x in zip(*self._sb)]
+        rows += [(2, a, b, 0, 0) for a, b in zip(*self._bb)]
+        rows += [(3, a, b, 0, 0) for a, b in zip(*self._seg_base)]
+        rows += [(4, a, 0, 0, 0) for a in self._ball_base]
+        self._kernel_pairs = np.array(rows, dtype=np.int64).reshape(-1, 5)
+        self._kernel_from = np.zeros(len(rows))
+        first_seg_base = len(ss) + len(sb) + len(bb)
+        self._kernel_from[first_seg_base : first_seg_base + len(seg_base)] = self._seg_base_from
 
     def clearances(self, limb_joint_angles: np.ndarray) -> np.ndarray:
         """Clearance of every checked pair at every sample.
@@ -179,36 +186,10 @@ class SelfCollisionChecker:
             raise ValueError("joint angles must be finite")
         points = self._fk(q)  # (n, L, P, 3)
         n = points.shape[0]
-        # Component-first and contiguous: (3, n, L * P).
-        points = np.ascontiguousarray(np.moveaxis(points.reshape(n, -1, 3), -1, 0))
-        chunks = [
-            self._clearances(points[:, i : i + self.chunk_size])
-            for i in range(0, n, self.chunk_size)
-        ]
-        return np.concatenate(chunks, axis=0) if chunks else np.empty((0, len(self.pair_names)))
-
-    def _clearances(self, points: np.ndarray) -> np.ndarray:
-        """Clearances (n, n_pairs) [m] from component-first chain points (3, n, L * P)."""
-
-        def take(index: np.ndarray) -> np.ndarray:
-            return np.take(points, index, axis=2)  # (3, n, k), C-contiguous
-
-        half = self._half[:, None, None]
-        p0, p1, q0, q1 = (take(i) for i in self._ss)
-        s0, s1, x = (take(i) for i in self._sb)
-        d = s1 - s0
-        ball_i, ball_j = (take(i) for i in self._bb)
-        gap = ball_i - ball_j
-        b0, b1 = (take(i) for i in self._seg_base)
-        b0 += self._seg_base_from * (b1 - b0)
-        squared = [
-            segment_segment_sq(p0, p1, q0, q1),
-            point_segment_sq(x, s0, d, component_dot(d, d)),
-            component_dot(gap, gap),
-            segment_box_sq(b0, b1, half),
-            point_box_sq(take(self._ball_base), half),
-        ]
-        return np.sqrt(np.concatenate(squared, axis=1)) - self._pair_radii
+        points = np.ascontiguousarray(points.reshape(n, -1, 3))
+        return _clearance_kernel(
+            points, self._kernel_pairs, self._kernel_from, self._half, self._pair_radii
+        )
 
     def check(self, limb_joint_angles: np.ndarray) -> CollisionReport:
         """Self-collision verdict of a sampled motion.
@@ -237,3 +218,43 @@ class SelfCollisionChecker:
             sample_clearance_m=clearance.min(axis=1),
             margin_m=self.margin_m,
         )
+
+
+@numba.njit(cache=True, nogil=True)
+def _clearance_kernel(
+    points: np.ndarray,
+    pairs: np.ndarray,
+    base_from: np.ndarray,
+    half: np.ndarray,
+    radii: np.ndarray,
+) -> np.ndarray:
+    """Clearances (n, n_pairs) [m] from chain points (n, L * P, 3), compiled.
+
+    Pair kinds: 0 segment-segment (four point indices), 1 segment-ball (segment, ball),
+    2 ball-ball, 3 segment-base (its part from ``base_from`` of the way on), 4 ball-base.
+    """
+    n, n_pairs = points.shape[0], pairs.shape[0]
+    out = np.empty((n, n_pairs))
+    d = np.empty(3)
+    for s in range(n):
+        x = points[s]
+        for k in range(n_pairs):
+            kind, i, j, a, b = pairs[k, 0], pairs[k, 1], pairs[k, 2], pairs[k, 3], pairs[k, 4]
+            if kind == 0:
+                sq = segment_segment_sq(x[i], x[j], x[a], x[b])
+            elif kind == 1:
+                for c in range(3):
+                    d[c] = x[j, c] - x[i, c]
+                sq = point_segment_sq(x[a], x[i], d, d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+            elif kind == 2:
+                sq = 0.0
+                for c in range(3):
+                    gap = x[i, c] - x[j, c]
+                    sq += gap * gap
+            elif kind == 3:
+                start = x[i] + base_from[k] * (x[j] - x[i])
+                sq = segment_box_sq(start, x[j], half)
+            else:
+                sq = point_box_sq(x[i], half)
+            out[s, k] = math.sqrt(sq) - radii[k]
+    return out

@@ -1,124 +1,154 @@
-"""Exact distances between points, segments and an axis-aligned box, vectorized.
+"""Exact distances between points, segments and an axis-aligned box.
 
 The capsule clearances of :mod:`microgait.planning.collision` are these distances minus
-the radii. The public functions take the usual (..., 3) arrays and broadcast over the
-leading axes. The squared kernels (:func:`point_segment_sq`, :func:`segment_segment_sq`,
-:func:`point_box_sq`, :func:`segment_box_sq`) take "component-first" arrays, (3, ...):
-a dot product is then three contiguous multiply-adds, several times faster than a
-reduction over a last axis of length 3; the checker calls them on its own
-component-first chain points.
+the radii. Each distance is one compiled scalar kernel on 3-vectors
+(:func:`point_segment_sq`, :func:`segment_segment_sq`, :func:`point_box_sq`,
+:func:`segment_box_sq`, squared); the checker calls them from its own compiled loop over
+samples and pairs, and the public functions (:func:`point_segment_distances`,
+:func:`segment_distances`, :func:`point_box_distances`, :func:`segment_box_distance`)
+take the usual (..., 3) arrays, broadcast them over the leading axes and loop over the
+rows.
 """
 
 from __future__ import annotations
 
+import numba
 import numpy as np
+
+Vector = np.ndarray | tuple[float, float, float]
+"""A 3-vector: an array row or a tuple of its components (inside the kernels)."""
 
 _PARALLEL_SIN2 = 1e-14  # relative floor of a e - b^2 in segment_distances
 _TINY = 1e-300  # floor of denominators that may vanish (their numerators then vanish too)
 
-
-def component_dot(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Dot products of component-first vectors (3, ...) -> (...)."""
-    return u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
-
-
-def _component_first(*arrays: np.ndarray) -> list[np.ndarray]:
-    """Broadcast (..., 3) arrays together and move the component axis to the front."""
-    arrays = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in arrays))
-    if arrays[0].shape[-1:] != (3,):
-        raise ValueError(f"points must have a last axis of length 3, got {arrays[0].shape}")
-    return [np.moveaxis(a, -1, 0) for a in arrays]
+#: Compiled kernels: IEEE division (a coordinate that never moves gives 0/0 = NaN in the
+#: box crossings, dropped as in the rule below), no Python exceptions.
+_kernel = numba.njit(cache=True, nogil=True, error_model="numpy")
 
 
-def _unit_clip(x: np.ndarray) -> np.ndarray:
-    return np.minimum(np.maximum(x, 0.0), 1.0)
+@_kernel
+def _clip01(x: float) -> float:
+    return min(max(x, 0.0), 1.0)
 
 
-def point_segment_sq(x: np.ndarray, a: np.ndarray, d: np.ndarray, dd: np.ndarray) -> np.ndarray:
-    """Squared distance of points ``x`` to segments ``a + u d``, u in [0, 1]; dd = d.d."""
-    w = x - a
-    u = _unit_clip(component_dot(w, d) / np.maximum(dd, _TINY))  # dd == 0 implies w.d == 0
-    r = w - u * d
-    return component_dot(r, r)
+@_kernel
+def point_segment_sq(x: np.ndarray, a: np.ndarray, d: Vector, dd: float) -> float:
+    """Squared distance of the point ``x`` to the segment ``a + u d``, u in [0, 1];
+    ``dd = d.d``."""
+    w0, w1, w2 = x[0] - a[0], x[1] - a[1], x[2] - a[2]
+    u = _clip01((w0 * d[0] + w1 * d[1] + w2 * d[2]) / max(dd, _TINY))  # dd == 0: w.d == 0
+    r0, r1, r2 = w0 - u * d[0], w1 - u * d[1], w2 - u * d[2]
+    return r0 * r0 + r1 * r1 + r2 * r2
 
 
-def segment_segment_sq(
-    p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarray
-) -> np.ndarray:
-    """Squared segment distances, component-first inputs (see segment_distances)."""
-    d1, d2, r = p1 - p0, q1 - q0, p0 - q0
-    a, e, b = component_dot(d1, d1), component_dot(d2, d2), component_dot(d1, d2)
-    c, f = component_dot(d1, r), component_dot(d2, r)
+@_kernel
+def segment_segment_sq(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarray) -> float:
+    """Squared distance of the segments [p0, p1] and [q0, q1] (see segment_distances)."""
+    d1 = (p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2])
+    d2 = (q1[0] - q0[0], q1[1] - q0[1], q1[2] - q0[2])
+    r = (p0[0] - q0[0], p0[1] - q0[1], p0[2] - q0[2])
+    a = d1[0] * d1[0] + d1[1] * d1[1] + d1[2] * d1[2]
+    e = d2[0] * d2[0] + d2[1] * d2[1] + d2[2] * d2[2]
+    b = d1[0] * d2[0] + d1[1] * d2[1] + d1[2] * d2[2]
+    c = d1[0] * r[0] + d1[1] * r[1] + d1[2] * r[2]
+    f = d2[0] * r[0] + d2[1] * r[1] + d2[2] * r[2]
     # For (near-)parallel segments (sin^2 of the angle below _PARALLEL_SIN2) the
     # stationary pair is arbitrary but still a pair of points on the segments, hence an
     # upper bound; the endpoint terms then give the minimum.
-    denom = np.maximum(a * e - b * b, _PARALLEL_SIN2 * a * e + _TINY)
-    s = _unit_clip((b * f - c * e) / denom)
-    t = _unit_clip((a * f - b * c) / denom)
-    w = r + s * d1 - t * d2
-    best = component_dot(w, w)
-    for candidate in (
-        point_segment_sq(p0, q0, d2, e),
-        point_segment_sq(p1, q0, d2, e),
-        point_segment_sq(q0, p0, d1, a),
-        point_segment_sq(q1, p0, d1, a),
-    ):
-        best = np.minimum(best, candidate)
-    return best
+    denom = max(a * e - b * b, _PARALLEL_SIN2 * a * e + _TINY)
+    s = _clip01((b * f - c * e) / denom)
+    t = _clip01((a * f - b * c) / denom)
+    w0 = r[0] + s * d1[0] - t * d2[0]
+    w1 = r[1] + s * d1[1] - t * d2[1]
+    w2 = r[2] + s * d1[2] - t * d2[2]
+    best = w0 * w0 + w1 * w1 + w2 * w2
+    best = min(best, point_segment_sq(p0, q0, d2, e))
+    best = min(best, point_segment_sq(p1, q0, d2, e))
+    best = min(best, point_segment_sq(q0, p0, d1, a))
+    return min(best, point_segment_sq(q1, p0, d1, a))
 
 
-def point_box_sq(x: np.ndarray, half: np.ndarray) -> np.ndarray:
-    """Squared distance of points x (3, ...) to the box of half extents half (3, 1...)."""
-    outside = np.maximum(np.abs(x) - half, 0.0)
-    return component_dot(outside, outside)
+@_kernel
+def point_box_sq(x: np.ndarray, half: np.ndarray) -> float:
+    """Squared distance of the point ``x`` to the box of half extents ``half`` (centred at
+    the origin, 0 inside)."""
+    total = 0.0
+    for i in range(3):
+        outside = max(abs(x[i]) - half[i], 0.0)
+        total += outside * outside
+    return total
 
 
-def segment_box_sq(p0: np.ndarray, p1: np.ndarray, half: np.ndarray) -> np.ndarray:
-    """Squared segment-box distances, component-first (see segment_box_distance).
+@_kernel
+def _box_slope(p0: np.ndarray, d: np.ndarray, half: np.ndarray, u: float) -> float:
+    """``g'(u) / 2`` of :func:`segment_box_sq`."""
+    total = 0.0
+    for i in range(3):
+        x = p0[i] + u * d[i]
+        total += (x - min(max(x, -half[i]), half[i])) * d[i]
+    return total
 
-    ``p0``, ``p1``: (3, ...) of one shape; ``half``: (3, ...) broadcastable to it.
-    """
-    d = p1 - p0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inv_d = 1.0 / d
-        raw = np.concatenate([(half - p0) * inv_d, (-half - p0) * inv_d])  # (6, ...)
-    # fmax/fmin drop the NaN of 0/0 (a coordinate that never moves): those knots are 0.
-    crossings = np.fmin(np.fmax(raw, 0.0), 1.0)
-    ends = np.zeros((2,) + crossings.shape[1:])
-    ends[1] = 1.0
-    knots = np.concatenate([ends, crossings])  # (8, ...), unsorted
-    p0e, de, he = p0[:, None], d[:, None], half[:, None]  # (3, 1, ...)
 
-    def slope(u: np.ndarray) -> np.ndarray:  # g'(u) / 2, u: (k, ...)
-        x = p0e + u * de
-        return component_dot(x - np.minimum(np.maximum(x, -he), he), de)
-
+@_kernel
+def segment_box_sq(p0: np.ndarray, p1: np.ndarray, half: np.ndarray) -> float:
+    """Squared distance of the segment [p0, p1] to the box (see segment_box_distance)."""
+    d = np.empty(3)
+    for i in range(3):
+        d[i] = p1[i] - p0[i]
+    knots = np.empty(8)
+    knots[0], knots[1] = 0.0, 1.0
+    for i in range(3):
+        inv_d = 1.0 / d[i]
+        for k, face in enumerate((half[i], -half[i])):
+            raw = (face - p0[i]) * inv_d
+            # NaN (0/0: a coordinate that never moves) gives 0, as fmax/fmin drop it
+            knots[2 + 2 * i + k] = 0.0 if raw != raw else min(max(raw, 0.0), 1.0)
     # g' is continuous, non-decreasing and linear between consecutive knots: the
     # minimizer lies between the last knot with g' <= 0 and the first with g' > 0.
-    rising = slope(knots) > 0.0
-    lo = np.max(np.where(rising, 0.0, knots), axis=0)
-    hi = np.min(np.where(rising, knots, 1.0), axis=0)
-    g_lo, g_hi = slope(np.stack([lo, hi]))
-    step = -g_lo / np.maximum(g_hi - g_lo, _TINY)
-    u = np.minimum(np.maximum(lo + step * (hi - lo), lo), hi)
-    return point_box_sq(p0 + u * d, half)
+    lo, hi = 0.0, 1.0
+    for knot in knots:
+        if _box_slope(p0, d, half, knot) > 0.0:
+            hi = min(hi, knot)
+        else:
+            lo = max(lo, knot)
+    g_lo, g_hi = _box_slope(p0, d, half, lo), _box_slope(p0, d, half, hi)
+    step = -g_lo / max(g_hi - g_lo, _TINY)
+    u = min(max(lo + step * (hi - lo), lo), hi)
+    x = np.empty(3)
+    for i in range(3):
+        x[i] = p0[i] + u * d[i]
+    return point_box_sq(x, half)
 
 
-def _box_component_first(
-    p0: np.ndarray, p1: np.ndarray | None, half_extents: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Component-first points (broadcast to a common shape) and small half extents."""
-    p0 = np.asarray(p0, dtype=float)
-    p1 = p0 if p1 is None else np.asarray(p1, dtype=float)
-    half = np.asarray(half_extents, dtype=float)
-    if p0.shape[-1:] != (3,) or p1.shape[-1:] != (3,) or half.shape[-1:] != (3,):
-        raise ValueError("points and half extents must have a last axis of length 3")
-    lead = np.broadcast_shapes(p0.shape[:-1], p1.shape[:-1], half.shape[:-1])
-    p0t = np.moveaxis(np.broadcast_to(p0, lead + (3,)), -1, 0)
-    p1t = np.moveaxis(np.broadcast_to(p1, lead + (3,)), -1, 0)
-    half_t = np.moveaxis(half, -1, 0)
-    half_t = half_t.reshape((3,) + (1,) * (len(lead) - half.ndim + 1) + half_t.shape[1:])
-    return p0t, p1t, half_t
+@_kernel
+def _rows_sq(kind: int, a: np.ndarray, b: np.ndarray, c: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """One squared distance per row of (k, 3) inputs: 0 point-segment (x, start, end), 1
+    segment-segment, 2 point-box (x, half), 3 segment-box (p0, p1, half)."""
+    out = np.empty(a.shape[0])
+    for i in range(a.shape[0]):
+        if kind == 0:
+            d = c[i] - b[i]
+            out[i] = point_segment_sq(a[i], b[i], d, d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+        elif kind == 1:
+            out[i] = segment_segment_sq(a[i], b[i], c[i], e[i])
+        elif kind == 2:
+            out[i] = point_box_sq(a[i], b[i])
+        else:
+            out[i] = segment_box_sq(a[i], b[i], c[i])
+    return out
+
+
+def _broadcast_distances(kind: int, *arrays: np.ndarray) -> np.ndarray:
+    """Distances of broadcast (..., 3) inputs by the kernel ``kind`` of :func:`_rows_sq`."""
+    arrays = tuple(np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in arrays)))
+    if arrays[0].shape[-1:] != (3,):
+        raise ValueError(
+            f"points and half extents must have a last axis of length 3, got {arrays[0].shape}"
+        )
+    lead = arrays[0].shape[:-1]
+    rows = [np.ascontiguousarray(a.reshape(-1, 3)) for a in arrays]
+    rows += [rows[0]] * (4 - len(rows))
+    return np.sqrt(_rows_sq(kind, *rows)).reshape(lead)
 
 
 def point_segment_distances(x: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -132,9 +162,7 @@ def point_segment_distances(x: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.n
     Returns:
         (...) distances [m].
     """
-    x, a, b = _component_first(x, a, b)
-    d = b - a
-    return np.sqrt(point_segment_sq(x, a, d, component_dot(d, d)))
+    return _broadcast_distances(0, x, a, b)
 
 
 def segment_distances(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
@@ -162,7 +190,7 @@ def segment_distances(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.nda
     Returns:
         (...) minimum distances [m].
     """
-    return np.sqrt(segment_segment_sq(*_component_first(p0, p1, q0, q1)))
+    return _broadcast_distances(1, p0, p1, q0, q1)
 
 
 def point_box_distances(x: np.ndarray, half_extents: np.ndarray) -> np.ndarray:
@@ -175,8 +203,7 @@ def point_box_distances(x: np.ndarray, half_extents: np.ndarray) -> np.ndarray:
     Returns:
         (...) distances [m].
     """
-    x, _, half = _box_component_first(x, None, half_extents)
-    return np.sqrt(point_box_sq(x, half))
+    return _broadcast_distances(2, x, half_extents)
 
 
 def segment_box_distance(p0: np.ndarray, p1: np.ndarray, half_extents: np.ndarray) -> np.ndarray:
@@ -201,5 +228,4 @@ def segment_box_distance(p0: np.ndarray, p1: np.ndarray, half_extents: np.ndarra
     Returns:
         (...) distances [m].
     """
-    p0, p1, half = _box_component_first(p0, p1, half_extents)
-    return np.sqrt(segment_box_sq(p0, p1, half))
+    return _broadcast_distances(3, p0, p1, half_extents)
