@@ -11,6 +11,10 @@ base install never needs it (``pip install 'microgait[cluster]'``).
 * With an address (``tcp://host:8786``, ``tls://host:8786``) it connects to a running
   scheduler, with mutual TLS (:class:`TLSFiles`) for ``tls://``.
 
+The scheduler's address and TLS files are checked in
+:mod:`microgait.study.dask_scheduler`, a task's key and outcome are read in
+:mod:`microgait.study.dask_tasks` (their names are re-exported here).
+
 Worker deaths use Dask's own mechanism: the scheduler re-runs a task whose worker died,
 and after ``distributed.scheduler.allowed-failures`` re-runs it fails the task with
 ``KilledWorker``, recorded here as ``failure_reason = "worker_lost"``. On the local cluster
@@ -23,26 +27,43 @@ on the cluster at a time, so a study of 10k+ trials never floods the scheduler.
 
 from __future__ import annotations
 
-import asyncio
-import ipaddress
 import os
 import pickle
-import re
-import sys
 import time
 import uuid
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, Self
 
-from microgait.errors import ConfigError, MicrogaitError
+from microgait.errors import ConfigError
+from microgait.study.dask_scheduler import (
+    DEFAULT_PORT,
+    SCHEMES,
+    TLSFiles,
+    check_scheduler_security,
+    is_loopback_address,
+    parse_scheduler_address,
+)
+from microgait.study.dask_tasks import WORKER_LOST, task_key, task_outcome, worker_lost_result
 from microgait.study.executors import Job, Result, TrialFn, guarded_call
-from microgait.study.jobs import current_versions, job_label
-from microgait.study.results import error_result, exception_result
+from microgait.study.jobs import current_versions
 
-#: Failure reason of a trial whose worker died on every attempt.
-WORKER_LOST = "worker_lost"
+__all__ = [  # the executor and what its callers import from here (re-exported)
+    "DEFAULT_PORT",
+    "DEFAULT_RETRIES",
+    "INSTALL_HINT",
+    "IN_FLIGHT_PER_THREAD",
+    "LOOPBACK",
+    "RESIZE_EVERY_S",
+    "SCHEMES",
+    "WORKER_LOST",
+    "DaskExecutor",
+    "TLSFiles",
+    "check_scheduler_security",
+    "is_loopback_address",
+    "parse_scheduler_address",
+    "worker_lost_result",
+]
+
 #: Re-runs of a trial whose worker died, before it is recorded as ``worker_lost``.
 DEFAULT_RETRIES = 2
 #: Jobs on the cluster per worker thread: enough to keep each worker busy while results
@@ -50,137 +71,10 @@ DEFAULT_RETRIES = 2
 IN_FLIGHT_PER_THREAD = 3
 #: How often the in-flight bound follows a cluster that grows or shrinks [s].
 RESIZE_EVERY_S = 10.0
-#: Schemes of a scheduler address.
-SCHEMES = ("tcp", "tls")
-#: Default port of a Dask scheduler.
-DEFAULT_PORT = 8786
 #: Interface every local cluster process listens on.
 LOOPBACK = "127.0.0.1"
 #: How to get Dask.
 INSTALL_HINT = "pip install 'microgait[cluster]'"
-
-_ADDRESS = re.compile(
-    r"^(?:(?P<scheme>[a-z]+)://)?(?P<host>\[[0-9a-fA-F:.]+\]|[^:/\[\]\s]+)(?::(?P<port>\d+))?$"
-)
-
-
-@dataclass(frozen=True)
-class TLSFiles:
-    """PEM files of a mutual-TLS connection to a scheduler (``distributed.Security``).
-
-    Attributes:
-        ca_file: the certificate authority that signed the scheduler's certificate.
-        cert_file: this client's certificate.
-        key_file: this client's private key.
-
-    Raises:
-        ConfigError: a file that does not exist, naming its CLI flag.
-    """
-
-    ca_file: Path
-    cert_file: Path
-    key_file: Path
-
-    def __post_init__(self) -> None:
-        for flag, path in (
-            ("--tls-ca", self.ca_file),
-            ("--tls-cert", self.cert_file),
-            ("--tls-key", self.key_file),
-        ):
-            if not Path(path).is_file():
-                raise ConfigError(flag, f"no such file: {path}")
-
-    @classmethod
-    def from_options(
-        cls, ca_file: Path | None, cert_file: Path | None, key_file: Path | None
-    ) -> TLSFiles | None:
-        """The files of ``--tls-ca``, ``--tls-cert``, ``--tls-key``: all three, or None.
-
-        Raises:
-            ConfigError: some but not all given (naming a missing one), or a missing file.
-        """
-        given = {"--tls-ca": ca_file, "--tls-cert": cert_file, "--tls-key": key_file}
-        named = [flag for flag, path in given.items() if path is not None]
-        if not named:
-            return None
-        for flag, path in given.items():
-            if path is None:
-                raise ConfigError(flag, f"needed with {', '.join(named)}")
-        return cls(Path(ca_file), Path(cert_file), Path(key_file))  # type: ignore[arg-type]
-
-    def security(self) -> Any:
-        """The ``distributed.Security`` of these files, encryption required."""
-        from distributed import Security
-
-        return Security(
-            tls_ca_file=str(self.ca_file),
-            tls_client_cert=str(self.cert_file),
-            tls_client_key=str(self.key_file),
-            require_encryption=True,
-        )
-
-
-def parse_scheduler_address(text: str) -> str:
-    """A scheduler address as Dask wants it: ``tcp://host:port`` or ``tls://host:port``.
-
-    ``host`` alone means ``tcp://host:8786``.
-
-    Raises:
-        ConfigError: naming ``--scheduler``.
-    """
-    match = _ADDRESS.match(text.strip())
-    if match is None:
-        raise ConfigError(
-            "--scheduler", f"not a scheduler address (tcp://HOST:PORT or tls://HOST:PORT): {text!r}"
-        )
-    scheme = match["scheme"] or "tcp"
-    if scheme not in SCHEMES:
-        raise ConfigError("--scheduler", f"scheme must be tcp:// or tls://, got {scheme}://")
-    port = int(match["port"]) if match["port"] else DEFAULT_PORT
-    if not 0 < port < 65536:
-        raise ConfigError("--scheduler", f"port must be in 1..65535, got {port}")
-    return f"{scheme}://{match['host']}:{port}"
-
-
-def is_loopback_address(address: str) -> bool:
-    """Whether a parsed scheduler address (``scheme://host:port``) is on this machine."""
-    host = address.split("://", 1)[-1].rsplit(":", 1)[0].strip("[]")
-    if host.lower() == "localhost":
-        return True
-    try:
-        return ipaddress.ip_address(host).is_loopback
-    except ValueError:  # a host name: not resolved (that would need the network)
-        return False
-
-
-def check_scheduler_security(address: str, *, tls: bool, insecure: bool) -> None:
-    """Refuse a plain ``tcp://`` scheduler on another machine unless ``insecure``.
-
-    Over plain TCP the trial jobs and results cross the network unencrypted, and anyone
-    who reaches the scheduler can submit code to its workers. With ``insecure`` the study
-    runs anyway, after a warning on stderr.
-
-    Raises:
-        ConfigError: naming ``--scheduler``.
-    """
-    if tls or address.startswith("tls://") or is_loopback_address(address):
-        return
-    if not insecure:
-        raise ConfigError(
-            "--scheduler",
-            f"{address} is plain TCP to another machine: jobs and results would travel "
-            "unencrypted and unauthenticated; use tls://HOST:PORT with --tls-ca, --tls-cert "
-            "and --tls-key, or pass --insecure on a network you trust",
-        )
-    sys.stderr.write(
-        f"microgait: warning: --insecure: talking to {address} over unencrypted, "
-        "unauthenticated TCP\n"
-    )
-
-
-def worker_lost_result(job: Job, detail: str) -> Result:
-    """The result recorded for a trial whose worker died on every attempt."""
-    return {**error_result(job, detail), "failure_reason": WORKER_LOST}
 
 
 class DaskExecutor:
@@ -381,14 +275,14 @@ class DaskExecutor:
                     limit, resized_at = self._in_flight_limit(), time.monotonic()
                 while len(in_flight) < limit and (job := next(pending, None)) is not None:
                     future = self._client.submit(
-                        guarded_call, trial_fn, job, key=_task_key(job), pure=False
+                        guarded_call, trial_fn, job, key=task_key(job), pure=False
                     )
                     in_flight[future.key] = (future, job)
                     completed.add(future)
                 if not in_flight:
                     return
                 future, job = in_flight.pop(next(completed).key)
-                result = _outcome(future, job)
+                result = task_outcome(future, job)
                 future.release()
                 yield job, result
         finally:
@@ -415,34 +309,6 @@ def _probe(trial_fn_pickle: bytes) -> dict[str, str]:
     """Runs on a worker: unpickle the trial function (importing it), report the versions."""
     pickle.loads(trial_fn_pickle)
     return current_versions()
-
-
-def _task_key(job: Job) -> str:
-    robot, condition, course_seed = job_label(job)
-    return f"trial-{robot}-{condition}-{course_seed}-{uuid.uuid4().hex[:12]}"
-
-
-def _outcome(future: Any, job: Job) -> Result:
-    """The plain result of a finished future. A trial whose worker died on every attempt
-    or an executor-side error (e.g. an unpicklable result) becomes a recorded failure; a
-    cancelled future (the scheduler was lost or restarted) stops the study."""
-    from distributed import CancelledError, KilledWorker
-
-    try:
-        return future.result()  # a result lost with its worker is recomputed, then returned
-    except (CancelledError, asyncio.CancelledError):
-        raise MicrogaitError(
-            f"Dask cancelled trial {job_label(job)} (scheduler lost or restarted); "
-            "run the study again to resume"
-        ) from None
-    except KilledWorker as error:
-        return worker_lost_result(
-            job,
-            f"worker died on each of {error.allowed_failures + 1} attempts "
-            f"(last on {error.last_worker.address})",
-        )
-    except Exception as error:  # noqa: BLE001 -- recorded, as LocalExecutor does
-        return exception_result(job, error)
 
 
 def _one_line(error: BaseException) -> str:
