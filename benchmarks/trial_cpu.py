@@ -33,12 +33,12 @@ def measure(traversal_m: float) -> list[tuple]:
         planning = [0.0]
         plan = runner.planner.plan
 
-        def timed(*args, _plan=plan, **kwargs):
+        def timed(*args, _plan=plan, _planning=planning, **kwargs):
             t = time.process_time()
             try:
                 return _plan(*args, **kwargs)
             finally:
-                planning[0] += time.process_time() - t
+                _planning[0] += time.process_time() - t
 
         runner.planner.plan = timed  # type: ignore[method-assign]
         c0 = time.process_time()
