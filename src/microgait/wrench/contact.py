@@ -215,62 +215,106 @@ def contact_support(vectors: FloatArray, vertices: FloatArray, grasp_force_n: fl
     return np.maximum(cone, 0.0) + ball
 
 
-def shared_direction_support(
+def subset_min_support(
     directions: FloatArray,
+    first: NDArray[np.intp],
+    count: NDArray[np.intp],
+    contacts: NDArray[np.intp],
+    starts: NDArray[np.intp],
+    sizes: NDArray[np.intp],
     vertices: FloatArray,
     grasp_force_n: float,
     offsets: FloatArray | None = None,
 ) -> FloatArray:
-    """:func:`contact_support` of every contact in each of k directions they all share.
+    """Per subset of contacts, ``min_u sum_{i in subset} h_{C_i}(u)`` over its own directions.
 
-    Without ``offsets`` this is the force support ``h_{C_i}(u_k)``; with them, the support
-    ``h_{C_i}(u_k x q_i)`` that gives contact i's torque support in direction ``u_k`` about
-    the point it is offset from by ``q_i``. The cone part is one matrix product over all
-    pairs: ``(u x q) . f = u . (q x f)``, so the vertices are replaced by their moments.
+    Support functions of Minkowski sums add, so a subset's support is the sum of its
+    contacts' :func:`contact_support`. Without ``offsets`` this is the force support
+    ``h_{C_i}(u)``; with them, the support ``h_{C_i}(u x q_i)`` that gives contact i's torque
+    support in direction ``u`` about the point it is offset from by ``q_i``. The cone part
+    uses ``(u x q) . f = u . (q x f)``: the vertices are replaced by their moments once.
+
+    One compiled pass over subsets x directions x contacts: no (directions, contacts)
+    matrix is formed; a subset's sum runs over its contacts in the given order.
 
     Args:
-        directions: (k, 3) directions u (need not be unit).
+        directions: (K, 3) directions u (need not be unit).
+        first, count: (S,) each subset's rows ``directions[first:first + count]`` (count >= 1).
+        contacts: (L,) contact indices, subset after subset.
+        starts, sizes: (S,) each subset's ``contacts[starts:starts + sizes]`` (sizes >= 1).
         vertices: (n, m, 3) cone vertices from :func:`cone_vertices` [N].
         grasp_force_n: grasp ball radius R [N].
         offsets: optional (n, 3) contact offsets q_i [m].
 
     Returns:
-        (k, n) support values [N x |u|, or N m x |u| with offsets].
+        (S,) minima [N x |u|, or N m x |u| with offsets].
     """
-    n, m = vertices.shape[:2]
-    directions = np.ascontiguousarray(directions, dtype=float)
-    if offsets is None:
-        ball = np.repeat(grasp_force_n * np.linalg.norm(directions, axis=1)[:, None], n, axis=1)
-        edges = vertices
-    else:
-        u, q = directions.T[:, :, None], offsets.T[:, None, :]  # (3, k, 1), (3, 1, n)
-        cross_x = u[1] * q[2] - u[2] * q[1]
-        cross_y = u[2] * q[0] - u[0] * q[2]
-        cross_z = u[0] * q[1] - u[1] * q[0]
-        ball = grasp_force_n * np.sqrt(cross_x * cross_x + cross_y * cross_y + cross_z * cross_z)
-        edges = np.cross(offsets[:, None, :], vertices)
-    if m == 0 or not np.any(vertices):
-        return ball
-    out: FloatArray = _cone_support(directions, np.ascontiguousarray(edges, dtype=float), ball)
+    torque = offsets is not None
+    q = np.zeros((0, 3)) if offsets is None else np.ascontiguousarray(offsets, dtype=float)
+    spans = np.stack([first, count, starts, sizes], axis=1).astype(np.intp)
+    out: FloatArray = _subset_min_support(
+        np.ascontiguousarray(directions, dtype=float),
+        spans,
+        np.ascontiguousarray(contacts, dtype=np.intp),
+        np.ascontiguousarray(vertices, dtype=float),
+        q,
+        float(grasp_force_n),
+        torque,
+    )
     return out
 
 
 @numba.njit(cache=True, nogil=True)
-def _cone_support(directions: FloatArray, edges: FloatArray, ball: FloatArray) -> FloatArray:
-    """``max(0, max_j u_k . e_ij) + ball_ki`` for every direction k and contact i, without
-    the (k, m n) product matrix: the polygon's maximum is taken as the dot products are
-    formed (compiled; a dot product is three multiply-adds in a fixed order)."""
-    k, n, m = directions.shape[0], edges.shape[0], edges.shape[1]
-    out = np.empty((k, n))
-    for a in range(k):
-        d0, d1, d2 = directions[a, 0], directions[a, 1], directions[a, 2]
-        for i in range(n):
-            best = 0.0
+def _subset_min_support(
+    directions: FloatArray,
+    spans: NDArray[np.intp],
+    contacts: NDArray[np.intp],
+    vertices: FloatArray,
+    offsets: FloatArray,
+    grasp: float,
+    torque: bool,
+) -> FloatArray:
+    """The loop of :func:`subset_min_support` (compiled; each dot and cross product is
+    multiply-adds in a fixed order, the polygon's maximum taken as they are formed).
+
+    ``spans`` is (S, 4): each subset's first direction row, its count, its first position
+    in ``contacts`` and its size."""
+    m = vertices.shape[1]
+    edges = vertices
+    if torque:  # the vertices' moments q x f, in np.cross's order of operations
+        edges = np.empty_like(vertices)
+        for i in range(vertices.shape[0]):
+            q0, q1, q2 = offsets[i, 0], offsets[i, 1], offsets[i, 2]
             for j in range(m):
-                v = d0 * edges[i, j, 0] + d1 * edges[i, j, 1] + d2 * edges[i, j, 2]
-                if v > best:
-                    best = v
-            out[a, i] = best + ball[a, i]
+                f0, f1, f2 = vertices[i, j, 0], vertices[i, j, 1], vertices[i, j, 2]
+                edges[i, j, 0] = q1 * f2 - q2 * f1
+                edges[i, j, 1] = q2 * f0 - q0 * f2
+                edges[i, j, 2] = q0 * f1 - q1 * f0
+    out = np.empty(spans.shape[0])
+    for s in range(spans.shape[0]):
+        first, count, start, size = spans[s, 0], spans[s, 1], spans[s, 2], spans[s, 3]
+        lowest = np.inf
+        for a in range(first, first + count):
+            d0, d1, d2 = directions[a, 0], directions[a, 1], directions[a, 2]
+            ball = grasp * math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+            total = 0.0
+            for c in range(start, start + size):
+                i = contacts[c]
+                if torque:
+                    q0, q1, q2 = offsets[i, 0], offsets[i, 1], offsets[i, 2]
+                    cx = d1 * q2 - d2 * q1
+                    cy = d2 * q0 - d0 * q2
+                    cz = d0 * q1 - d1 * q0
+                    ball = grasp * math.sqrt(cx * cx + cy * cy + cz * cz)
+                best = 0.0
+                for j in range(m):
+                    v = d0 * edges[i, j, 0] + d1 * edges[i, j, 1] + d2 * edges[i, j, 2]
+                    if v > best:
+                        best = v
+                total = best + ball if c == start else total + (best + ball)
+            if total < lowest or a == first:
+                lowest = total
+        out[s] = lowest
     return out
 
 

@@ -25,15 +25,14 @@ subsets.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
-from functools import partial
 
 import numpy as np
 from numpy.typing import NDArray
 
 from microgait.errors import ConfigError
-from microgait.wrench.contact import ContactModel, contact_support, shared_direction_support
+from microgait.wrench.contact import ContactModel, subset_min_support
 from microgait.wrench.directions import DEFAULT_SCORE_DIRECTIONS, fibonacci_sphere, unit_rows
 from microgait.wrench.feasible_set import FeasibleWrenchSet
 
@@ -195,65 +194,58 @@ class _Members:
             raise ConfigError(f"subsets.{row}", "must not repeat a contact")
         return cls(flat.astype(np.intp), np.cumsum(sizes) - sizes, sizes)
 
-    def sums(self, values: FloatArray) -> FloatArray:
-        """Per-subset sums of per-contact values: (k, N) -> (S, k)."""
-        return np.add.reduceat(values[:, self.contacts], self.starts, axis=1).T
-
-    def pairs(self, owner: IntArray) -> tuple[IntArray, IntArray, IntArray]:
-        """Pair each of K direction rows with every contact of the subset that owns it.
-
-        Args:
-            owner: (K,) the subset of each row.
-
-        Returns:
-            the row (P,) and the pool contact (P,) of each pair (row after row) and the
-            (K,) position of each row's first pair.
-        """
-        counts = self.sizes[owner]
-        first = np.cumsum(counts) - counts
-        row = np.repeat(np.arange(owner.size), counts)
-        within = np.arange(row.size) - first[row]
-        return row, self.contacts[self.starts[owner][row] + within], first
-
-
-def _force_support_pairs(pool: FeasibleWrenchSet, u: FloatArray, contact: IntArray) -> FloatArray:
-    """``h_{C_i}(u)`` for (P, 3) directions paired with (P,) pool contacts [N]."""
-    return contact_support(u, pool.vertices[contact], pool.model.grasp_force_n)
-
-
-def _torque_support_pairs(pool: FeasibleWrenchSet, u: FloatArray, contact: IntArray) -> FloatArray:
-    """``h_{C_i}(u x (p_i - r))`` for (P, 3) directions paired with (P,) pool contacts [N m]."""
-    vectors = np.cross(u, pool.offsets[contact])
-    return contact_support(vectors, pool.vertices[contact], pool.model.grasp_force_n)
-
 
 def _min_support(
     members: _Members,
-    custom: list[FloatArray | None],
-    support_pairs: Callable[[FloatArray, IntArray], FloatArray],
-    default_min: FloatArray,
+    directions: FloatArray,
+    first: IntArray,
+    count: IntArray,
+    pool: FeasibleWrenchSet,
+    torque: bool,
 ) -> FloatArray:
-    """Per subset ``min_u sum_{i in subset} h_i(u)`` over its custom set or the default.
+    """Per subset ``min_u sum_{i in subset} h_i(u)`` over its rows of ``directions``.
 
     Only the supports of a subset's own contacts in its own directions are evaluated, so
     the cost grows with the subset sizes, not with the pool.
 
     Args:
         members: the subsets' contacts.
-        custom: per subset, (m_s, 3) unit directions (m_s = 0: use the default).
-        support_pairs: (P, 3) directions and (P,) pool contacts -> (P,) support values.
-        default_min: (S,) minima over the default set.
+        directions: (K, 3) unit directions; subset s uses ``[first[s], first[s] + count[s])``.
+        first, count: (S,) each subset's direction rows.
+        pool: the pool's contacts.
+        torque: the torque support about the pool's reference (else the force support).
     """
-    lengths = np.array([0 if d is None else d.shape[0] for d in custom])
+    return subset_min_support(
+        directions,
+        first,
+        count,
+        members.contacts,
+        members.starts,
+        members.sizes,
+        pool.vertices,
+        pool.model.grasp_force_n,
+        pool.offsets if torque else None,
+    )
+
+
+def _custom_min_support(
+    members: _Members,
+    custom: list[FloatArray | None],
+    pool: FeasibleWrenchSet,
+    torque: bool,
+    default_min: FloatArray,
+) -> FloatArray:
+    """:func:`_min_support` over each subset's custom set, or ``default_min`` where it has
+    none (m_s = 0)."""
+    lengths = np.array([0 if d is None else d.shape[0] for d in custom], dtype=np.intp)
     result = default_min.copy()
     rows = np.flatnonzero(lengths)
     if rows.size == 0:
         return result
     stacked = np.concatenate([d for d in (custom[row] for row in rows) if d is not None])
-    direction, contact, first = members.pairs(np.repeat(rows, lengths[rows]))
-    totals = np.add.reduceat(support_pairs(stacked[direction], contact), first)
-    starts = np.concatenate([[0], np.cumsum(lengths[rows])[:-1]])
-    result[rows] = np.minimum.reduceat(totals, starts)
+    count = lengths[rows]
+    subset = _Members(members.contacts, members.starts[rows], members.sizes[rows])
+    result[rows] = _min_support(subset, stacked, np.cumsum(count) - count, count, pool, torque)
     return result
 
 
@@ -298,26 +290,22 @@ def score_configurations(
             u_a_force = arbitrary.force
         if arbitrary.torque is not None and arbitrary.torque.shape[0]:
             u_a_torque = arbitrary.torque
-    grasp = pool.model.grasp_force_n
-    force_a = members.sums(shared_direction_support(u_a_force, pool.vertices, grasp))  # (S, k)
-    torque_a = members.sums(
-        shared_direction_support(u_a_torque, pool.vertices, grasp, pool.offsets)
+    n_subsets = len(members.sizes)
+    first = np.zeros(n_subsets, dtype=np.intp)
+    default_force = _min_support(
+        members, u_a_force, first, np.full(n_subsets, len(u_a_force)), pool, False
     )
-    default_force, default_torque = force_a.min(axis=1), torque_a.min(axis=1)
+    default_torque = _min_support(
+        members, u_a_torque, first, np.full(n_subsets, len(u_a_torque)), pool, True
+    )
     subscores = {"a": default_force * params.dx_m + default_torque * params.dtheta_rad}
     for name, directions in (("s", swing), ("b", base)):
         items = _per_subset(directions, len(subsets), name)
-        force_min = _min_support(
-            members,
-            [item.force for item in items],
-            partial(_force_support_pairs, pool),
-            default_force,
+        force_min = _custom_min_support(
+            members, [item.force for item in items], pool, False, default_force
         )
-        torque_min = _min_support(
-            members,
-            [item.torque for item in items],
-            partial(_torque_support_pairs, pool),
-            default_torque,
+        torque_min = _custom_min_support(
+            members, [item.torque for item in items], pool, True, default_torque
         )
         subscores[name] = force_min * params.dx_m + torque_min * params.dtheta_rad
     total = params.w_a * subscores["a"] + params.w_s * subscores["s"] + params.w_b * subscores["b"]
