@@ -23,7 +23,7 @@ pytestmark = pytest.mark.skipif(not kernel.available(), reason="compiled loop un
 
 
 def _result(runner: TrialRunner, fast: bool) -> dict:
-    runner.quiet.enabled = fast
+    runner.quiet.fast_path = fast
     chunks = 0
     check = chunk_check.check_chunk
 
@@ -155,3 +155,30 @@ def test_the_contact_scan_forbids_what_the_watch_forbids() -> None:
     assert found is not None and found.reason.value == "rail_collision"
     assert forbidden_contact(quiet)
     assert forbidden_contact.py_func(quiet)
+
+
+def test_options_set_after_the_trial_is_built_still_see_every_chunk() -> None:
+    # the CLI sets its frame callback (video, viewer) on the options of a built trial:
+    # the fast path must notice it at the stride start and hand every chunk to Python
+    def frames(late: bool) -> int:
+        count = 0
+
+        def frame(model, data) -> None:
+            nonlocal count
+            count += 1
+
+        options = TrialOptions(max_strides=1, frame_rate_hz=30.0)
+        if not late:
+            options.frame_callback = frame
+        runner = TrialRunner(
+            load_robot("ypp"), 0, condition_params("baseline"), "baseline", options
+        )
+        if late:
+            runner.options.frame_callback = frame
+        result = runner.run()
+        assert result.sim_steps > 1000
+        return count
+
+    early = frames(late=False)
+    assert early > 30
+    assert frames(late=True) == early

@@ -55,7 +55,7 @@ class QuietChunks:
         x_start: the base's start x [m]; traversal: the course length to walk [m].
         chunk_steps: steps per monitoring chunk; stop_every: stop at the chunks whose
             trial step count is a multiple of it (0: never).
-        enabled: whether the fast path is on at all.
+        enabled: whether the fast path is possible at all (:attr:`fast_path`).
     """
 
     def __init__(
@@ -76,6 +76,9 @@ class QuietChunks:
         size, dist_off, geom_off = contact_layout()
         arena_bytes = int(model.narena)
         arena0 = int(data_view(data, "arena", ctypes.c_size_t)[0])
+        #: whether the loop may settle chunks at all (the compiled loop can)
+        self.fast_path = enabled
+        #: whether it does in this stride (:meth:`start_stride`)
         self.enabled = enabled
         self.flags = np.zeros(jit.N_FLAGS, dtype=np.int64)
         f = self.flags
@@ -131,17 +134,7 @@ class QuietChunks:
 
     @classmethod
     def of(cls, runner: TrialRunner, compiled: bool) -> QuietChunks:
-        """The tables of a trial; the fast path is on where the loop is compiled and no
-        option needs every chunk (a disturbance, the time series, frames). A trial stops
-        at the progress reports' chunks when it reports progress, every
-        ``WALL_CLOCK_CHUNKS`` chunks when it has a wall-clock budget."""
-        opts = runner.options
-        if opts.progress:
-            stop_every = runner.progress_steps
-        elif opts.wall_time_budget_s is not None:
-            stop_every = WALL_CLOCK_CHUNKS * CHUNK_STEPS
-        else:
-            stop_every = 0
+        """The tables of a trial whose loop is compiled (``compiled``) or not."""
         return cls(
             runner.model,
             runner.data,
@@ -150,22 +143,40 @@ class QuietChunks:
             runner.collisions,
             runner.grippers.stance,
             runner.x_start,
-            opts.traversal_m,
+            runner.options.traversal_m,
             CHUNK_STEPS,
-            stop_every,
-            enabled=compiled
-            and runner.disturbance is None
-            and not opts.record_every
-            and opts.frame_callback is None,
+            0,
+            enabled=compiled,
         )
 
-    def start_stride(self, recorder: StrideRecorder, sim_budget_s: float | None) -> None:
-        """A stride begins: the recorder's momentum tail and the simulated-time budget
-        [s] (None: none)."""
-        tail = recorder.history
+    def start_stride(self, runner: TrialRunner) -> None:
+        """A stride begins: the recorder's momentum tail, the budgets, and whether the
+        fast path is on for it, from the trial's options as they are now (a caller may set
+        a frame callback or a progress report after building the trial). It is on where
+        :attr:`fast_path` allows and no option needs every chunk (a disturbance, the time
+        series, frames); the loop stops at the progress reports' chunks when the trial
+        reports progress, every ``WALL_CLOCK_CHUNKS`` chunks when it has a wall-clock
+        budget."""
+        opts = runner.options
+        tail = runner.recorder.history
         self.history[: len(tail)] = tail
         self.flags[jit.F_HISTORY] = len(tail)
-        self.params[jit.P_SIM_BUDGET] = math.inf if sim_budget_s is None else sim_budget_s
+        budget = runner.sim_budget_s
+        self.params[jit.P_SIM_BUDGET] = math.inf if budget is None else budget
+        self.params[jit.P_TRAVERSAL] = opts.traversal_m
+        if opts.progress:
+            stop_every = runner.progress_steps
+        elif opts.wall_time_budget_s is not None:
+            stop_every = WALL_CLOCK_CHUNKS * CHUNK_STEPS
+        else:
+            stop_every = 0
+        self.flags[jit.F_STOP_EVERY] = stop_every
+        self.enabled = (
+            self.fast_path
+            and runner.disturbance is None
+            and not opts.record_every
+            and opts.frame_callback is None
+        )
 
     def before_run(self, base_steps: int, grasp: GraspMonitor) -> tuple:
         """The tuple for one call of the loop: the trial's step count at the stride's

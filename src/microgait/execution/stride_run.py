@@ -56,7 +56,7 @@ def execute_stride(runner: TrialRunner, plan: StridePlan, stance: StanceState) -
         runner.metrics.add_configuration_score(score, t1 - t0)
     rec = runner.recorder
     rec.start_stride(n_steps)
-    runner.quiet.start_stride(rec, runner.sim_budget_s)
+    runner.quiet.start_stride(runner)
     ev = 0
     frame_every = (
         max(1, int(round(1.0 / (opts.frame_rate_hz * runner.dt)))) if opts.frame_callback else 0
