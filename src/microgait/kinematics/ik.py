@@ -24,7 +24,12 @@ from functools import cached_property
 import numpy as np
 
 from microgait.constants import DEFAULT_SINGULARITY_THRESHOLD
-from microgait.kinematics.ik_kernels import branches_many, fit_branches, solve_one_target
+from microgait.kinematics.ik_kernels import (
+    branches_many,
+    fit_branches,
+    select_branches,
+    solve_one_target,
+)
 from microgait.kinematics.limb import LimbKinematics, conditionings
 from microgait.robots.spec import LimbSpec
 
@@ -161,7 +166,7 @@ class LimbIK:
         positions = np.asarray(positions, dtype=float).reshape(-1, 3)
         rotations = np.asarray(rotations, dtype=float).reshape(-1, 3, 3)
         branches, reachable = self._branches(positions, rotations)
-        q, ok = self._select(branches, reachable, q_ref)
+        q, ok = self._select(branches, reachable, q_ref, np.zeros(6), 0)
         return q, ok, self._conditioning(q, ok) if with_conditioning else None
 
     def solve_one(
@@ -229,10 +234,7 @@ class LimbIK:
         rotations = np.asarray(rotations, dtype=float).reshape(-1, 3, 3)
         q_start = np.asarray(q_start, dtype=float)
         branches, reachable = self._branches(positions, rotations)
-        q, ok = self._select(branches, reachable, q_start)
-        for _ in range(passes):
-            ref = np.vstack([q_start, np.where(np.isfinite(q[:-1]), q[:-1], q_start)])
-            q, ok = self._select(branches, reachable, ref)
+        q, ok = self._select(branches, reachable, q_start, q_start, passes)
         return q, ok, self._conditioning(q, ok) if with_conditioning else None
 
     def _fit(self, branches: np.ndarray, q_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -254,18 +256,28 @@ class LimbIK:
         return out
 
     def _select(
-        self, branches: np.ndarray, reachable: np.ndarray, q_ref: np.ndarray
+        self,
+        branches: np.ndarray,
+        reachable: np.ndarray,
+        q_ref: np.ndarray,
+        q_start: np.ndarray,
+        passes: int,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """The fitted branch nearest ``q_ref`` (:meth:`_fit`): q (n, 6) (NaN where none),
-        ok (n,). Ties go to the first branch."""
+        """The fitted branch nearest ``q_ref`` (6,) or (n, 6), then ``passes`` passes each
+        near the previous pass's solution at the preceding sample (:func:`select_branches`):
+        q (n, 6) (NaN where none), ok (n,). Ties go to the first branch."""
         n = len(branches)
-        fitted, cost = self._fit_cost(branches, q_ref)
-        best = np.argmin(cost, axis=1)
-        rows = np.arange(n)
-        q = fitted[rows, best]
-        ok = reachable & np.isfinite(cost[rows, best])
-        q[~ok] = np.nan
-        return q, ok
+        ref = np.ascontiguousarray(np.broadcast_to(np.asarray(q_ref, dtype=float), (n, 6)))
+        out: tuple[np.ndarray, np.ndarray] = select_branches(
+            np.ascontiguousarray(branches, dtype=float),
+            np.ascontiguousarray(reachable, dtype=np.bool_),
+            ref,
+            np.ascontiguousarray(q_start, dtype=float),
+            self._lo,
+            self._hi,
+            passes,
+        )
+        return out
 
     def _conditioning(self, q: np.ndarray, ok: np.ndarray) -> np.ndarray:
         cond = np.zeros(len(q))

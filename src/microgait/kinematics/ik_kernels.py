@@ -16,15 +16,46 @@ TWO_PI = 2.0 * np.pi
 
 
 @numba.njit(cache=True, nogil=True)
+def fit_angle(angle: float, q0: float, lo: float, hi: float) -> tuple[float, bool]:
+    """One joint's angle fitted into its limits nearest to the reference ``q0``.
+
+    The angle unwrapped to within pi of the reference (``base``) if it is inside the
+    limits (it is then the nearest), else ``base - 2 pi`` or ``base + 2 pi``, whichever is
+    inside and nearer (``base - 2 pi`` on a tie); ``(base + 2 pi, False)`` when it fits
+    nowhere.
+    """
+    base = q0 + ((angle - q0 + np.pi) % TWO_PI - np.pi)
+    minus = base - TWO_PI
+    plus = base + TWO_PI
+    in_minus = minus >= lo and minus <= hi
+    in_plus = plus >= lo and plus <= hi
+    if base >= lo and base <= hi:
+        return base, True
+    if in_minus and not (in_plus and abs(plus - q0) < abs(minus - q0)):
+        return minus, True
+    return plus, in_plus
+
+
+@numba.njit(cache=True, nogil=True)
+def branch_cost(branch: np.ndarray, ref: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
+    """Squared distance [rad^2] of one branch fitted by :func:`fit_angle` to its
+    reference, inf when some joint fits nowhere."""
+    total = 0.0
+    valid = True
+    for j in range(branch.shape[0]):
+        angle, inside = fit_angle(branch[j], ref[j], lo[j], hi[j])
+        valid = valid and inside
+        d = angle - ref[j]
+        total += d * d
+    return total if valid else np.inf
+
+
+@numba.njit(cache=True, nogil=True)
 def fit_branches(
     branches: np.ndarray, ref: np.ndarray, lo: np.ndarray, hi: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Every branch fitted into the joint limits nearest to its row's reference.
-
-    Per joint: the angle unwrapped to within pi of the reference (``base``) if it is
-    inside the limits (it is then the nearest), else ``base - 2 pi`` or ``base + 2 pi``,
-    whichever is inside and nearer (``base - 2 pi`` on a tie). The cost of a branch is its
-    squared distance to the reference, inf when some joint fits nowhere.
+    """Every branch fitted into the joint limits nearest to its row's reference
+    (:func:`fit_angle` per joint, :func:`branch_cost`).
 
     Args:
         branches: (n, b, j) angles [rad]; ref: (n, j) references [rad]; lo, hi: (j,)
@@ -38,28 +69,65 @@ def fit_branches(
     cost = np.empty((n, nb))
     for r in range(n):
         for b in range(nb):
-            total = 0.0
-            valid = True
             for j in range(nj):
-                q0 = ref[r, j]
-                base = q0 + ((branches[r, b, j] - q0 + np.pi) % TWO_PI - np.pi)
-                minus = base - TWO_PI
-                plus = base + TWO_PI
-                in_base = base >= lo[j] and base <= hi[j]
-                in_minus = minus >= lo[j] and minus <= hi[j]
-                in_plus = plus >= lo[j] and plus <= hi[j]
-                if in_base:
-                    angle = base
-                elif in_minus and not (in_plus and abs(plus - q0) < abs(minus - q0)):
-                    angle = minus
-                else:
-                    angle = plus
-                    valid = valid and in_plus
-                fitted[r, b, j] = angle
-                d = angle - q0
-                total += d * d
-            cost[r, b] = total if valid else np.inf
+                fitted[r, b, j] = fit_angle(branches[r, b, j], ref[r, j], lo[j], hi[j])[0]
+            cost[r, b] = branch_cost(branches[r, b], ref[r], lo, hi)
     return fitted, cost
+
+
+@numba.njit(cache=True, nogil=True)
+def select_row(
+    branches: np.ndarray, ref: np.ndarray, lo: np.ndarray, hi: np.ndarray, out: np.ndarray
+) -> bool:
+    """The branch (b, j) of least :func:`branch_cost` (the first on a tie), fitted into
+    ``out`` (j,); False (``out`` NaN) when none fits."""
+    best = -1
+    best_cost = np.inf
+    for b in range(branches.shape[0]):
+        cost = branch_cost(branches[b], ref, lo, hi)
+        if cost < best_cost:
+            best, best_cost = b, cost
+    if best < 0:
+        out[:] = np.nan
+        return False
+    for j in range(branches.shape[1]):
+        out[j] = fit_angle(branches[best, j], ref[j], lo[j], hi[j])[0]
+    return True
+
+
+@numba.njit(cache=True, nogil=True)
+def select_branches(
+    branches: np.ndarray,
+    reachable: np.ndarray,
+    first_ref: np.ndarray,
+    q_start: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    passes: int,
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`select_row` of many targets along a path: q (n, j) (NaN where not ok), ok (n,).
+
+    The first pass takes ``first_ref`` (n, j) as the references; each of ``passes``
+    further passes takes the previous pass's solution at the preceding sample, per joint
+    (``q_start`` for the first sample and where that solution is not finite). A target
+    is ok when it is ``reachable`` and some branch fits.
+    """
+    n, nj = branches.shape[0], branches.shape[2]
+    q = np.empty((n, nj))
+    ok = np.empty(n, dtype=np.bool_)
+    for r in range(n):
+        ok[r] = select_row(branches[r], first_ref[r], lo, hi, q[r]) and reachable[r]
+        if not ok[r]:
+            q[r, :] = np.nan
+    ref = np.empty(nj)
+    for _ in range(passes):
+        for r in range(n - 1, -1, -1):  # backwards: q[r - 1] still holds the last pass
+            for j in range(nj):
+                ref[j] = q[r - 1, j] if r > 0 and np.isfinite(q[r - 1, j]) else q_start[j]
+            ok[r] = select_row(branches[r], ref, lo, hi, q[r]) and reachable[r]
+            if not ok[r]:
+                q[r, :] = np.nan
+    return q, ok
 
 
 @numba.njit(cache=True, nogil=True)
@@ -172,18 +240,12 @@ def solve_one_target(
 ) -> tuple[bool, np.ndarray]:
     """:meth:`~microgait.kinematics.ik.LimbIK.solve_many` for one target, compiled (the 1 kHz loop's swing
     feedback calls it for single targets): the branches of :func:`branch_row`, each
-    fitted into the limits by :func:`fit_branches`, the first of least cost wins;
+    fitted into the limits, the first of least cost wins (:func:`select_row`);
     ``(False, q)`` when the wrist centre is out of reach or no branch fits."""
-    branches = np.empty((1, 8, 6))
-    if not branch_row(position, rotation, k, wrist, branches[0]):
-        return False, branches[0, 0]
-    lo, hi = k[27:33], k[33:39]
-    fitted, cost = fit_branches(branches, q_ref.reshape(1, 6), lo, hi)
-    best = -1
-    best_cost = np.inf
-    for b in range(8):
-        if cost[0, b] < best_cost:
-            best, best_cost = b, cost[0, b]
-    if best < 0:
-        return False, branches[0, 0]
-    return True, fitted[0, best].copy()
+    branches = np.empty((8, 6))
+    q = np.empty(6)
+    if not branch_row(position, rotation, k, wrist, branches):
+        return False, branches[0]
+    if not select_row(branches, q_ref, k[27:33], k[33:39], q):
+        return False, branches[0]
+    return True, q

@@ -18,9 +18,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
-from microgait.kinematics.rotation import axis_rotation, axis_rotations, rotations_from, skew
+from microgait.kinematics.rotation import (
+    axis_rotation,
+    axis_rotation_compiled,
+    axis_rotations,
+    rotations_from,
+    skew,
+)
 from microgait.robots.spec import AXIS_VECTORS, CLASSIC_LINK_JOINTS, LimbSpec, RobotSpec
 
 _DOWN = np.array([0.0, 0.0, -1.0])
@@ -129,43 +136,89 @@ def task_jacobian(kin: LimbKinematics, q: np.ndarray) -> np.ndarray:
     return np.vstack([J[:3], R[:, :2].T @ J[3:]])
 
 
-def _batched(kin: LimbKinematics, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(n, 6, n_joints) Jacobians and (n, 3, 3) tool rotations of configurations (n, n_joints)."""
-    n = len(q)
-    nj = kin.n_joints
-    R = np.broadcast_to(kin.rotation_mount, (n, 3, 3)).copy()
-    point = np.broadcast_to(kin.hip, (n, 3)).copy()
-    axes = np.empty((n, nj, 3))
-    origins = np.empty((n, nj, 3))
-    for i in range(nj - 1):
-        axes[:, i] = R @ kin.axes_local[i]
-        origins[:, i] = point
-        R = R @ axis_rotations(kin.axes_local[i], q[:, i])
-        if i in kin.link_after:
-            point = point + R[:, :, 2] * -kin.link_after[i]
-    axes[:, nj - 1] = R @ kin.axes_local[nj - 1]
-    origins[:, nj - 1] = point
-    R = R @ axis_rotations(kin.axes_local[nj - 1], q[:, nj - 1])
-    ee = point + R[:, :, 2] * -kin.link_after[nj - 1]
-    J = np.empty((n, 6, nj))
-    J[:, :3] = np.cross(axes, ee[:, None, :] - origins).transpose(0, 2, 1)
-    J[:, 3:] = axes.transpose(0, 2, 1)
-    return J, R
-
-
 def jacobians(kin: LimbKinematics, q: np.ndarray) -> np.ndarray:
     """(n, 6, n_joints) geometric Jacobians [linear; angular] of configurations (n, n_joints)."""
-    return _batched(kin, q)[0]
+    return _compiled_jacobians(kin, q, False)
 
 
 def conditionings(kin: LimbKinematics, q: np.ndarray) -> np.ndarray:
-    """(n,) inverse condition numbers of the scaled task Jacobians (see LimbKinematics)."""
-    J, R = _batched(kin, q)
-    J[:, 3:] *= kin.lengths.sum()
-    if kin.n_joints < 6:
-        J = np.concatenate([J[:, :3], np.swapaxes(R[:, :, :2], 1, 2) @ J[:, 3:]], axis=1)
-    s = np.linalg.svd(J, compute_uv=False)
+    """(n,) inverse condition numbers of the scaled task Jacobians (see LimbKinematics):
+    the Jacobians of :func:`task_jacobian` built in one compiled pass, their singular
+    values by numpy's batched SVD."""
+    s = np.linalg.svd(_compiled_jacobians(kin, q, True), compute_uv=False)
     out: np.ndarray = s[:, -1] / s[:, 0]
+    return out
+
+
+def _compiled_jacobians(kin: LimbKinematics, q: np.ndarray, task: bool) -> np.ndarray:
+    carried = np.array([kin.link_after.get(i, np.nan) for i in range(kin.n_joints)])
+    out: np.ndarray = _task_jacobians(
+        np.ascontiguousarray(q, dtype=float).reshape(-1, kin.n_joints),
+        np.ascontiguousarray(kin.axes_local, dtype=float),
+        np.ascontiguousarray(kin.rotation_mount, dtype=float),
+        np.ascontiguousarray(kin.hip, dtype=float),
+        carried,
+        float(kin.lengths.sum()),
+        task,
+    )
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _task_jacobians(
+    q: np.ndarray,
+    axes_local: np.ndarray,
+    mount: np.ndarray,
+    hip: np.ndarray,
+    carried: np.ndarray,
+    scale: float,
+    task: bool,
+) -> np.ndarray:
+    """(n, 6 or 5, n_joints) Jacobians of configurations (n, n_joints): the joint axes and
+    origins rotated joint by joint (``carried``: the length of the link each joint
+    carries, NaN for none), linear rows ``a_i x (ee - o_i)``, angular rows ``a_i``. With
+    ``task`` the limb's task (:func:`task_jacobian`): angular rows times ``scale``, for
+    fewer than six joints projected on the tool's x and y; else the geometric Jacobian."""
+    n, nj = q.shape
+    tilt = task and nj < 6
+    if not task:
+        scale = 1.0
+    out = np.empty((n, 5 if tilt else 6, nj))
+    axes = np.empty((nj, 3))
+    origins = np.empty((nj, 3))
+    R = np.empty((3, 3))
+    point = np.empty(3)
+    for r in range(n):
+        R[:, :] = mount
+        point[:] = hip
+        for i in range(nj):
+            for m in range(3):
+                axes[i, m] = (
+                    R[m, 0] * axes_local[i, 0]
+                    + R[m, 1] * axes_local[i, 1]
+                    + R[m, 2] * axes_local[i, 2]
+                )
+                origins[i, m] = point[m]
+            R = R @ axis_rotation_compiled(axes_local[i], q[r, i])
+            if not np.isnan(carried[i]):
+                for m in range(3):
+                    point[m] = point[m] + R[m, 2] * -carried[i]
+        for i in range(nj):
+            d0, d1, d2 = (
+                point[0] - origins[i, 0],
+                point[1] - origins[i, 1],
+                point[2] - origins[i, 2],
+            )
+            a0, a1, a2 = axes[i, 0], axes[i, 1], axes[i, 2]
+            out[r, 0, i] = a1 * d2 - a2 * d1
+            out[r, 1, i] = a2 * d0 - a0 * d2
+            out[r, 2, i] = a0 * d1 - a1 * d0
+            w0, w1, w2 = a0 * scale, a1 * scale, a2 * scale
+            if tilt:
+                for c in range(2):
+                    out[r, 3 + c, i] = R[0, c] * w0 + R[1, c] * w1 + R[2, c] * w2
+            else:
+                out[r, 3, i], out[r, 4, i], out[r, 5, i] = w0, w1, w2
     return out
 
 
