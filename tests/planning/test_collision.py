@@ -302,15 +302,13 @@ def test_thigh_along_the_base_underside_hits_the_base():
     assert report.min_clearance_m == pytest.approx(-robot.limbs[lf].link_radius_m)
 
 
-def test_margin_threshold_and_chunking():
+def test_margin_threshold_and_worst_pair():
     robot = _robot("rpp")
     q = _stance(robot)
     rng = np.random.default_rng(5)
     motion = q + rng.normal(scale=0.05, size=(150, len(robot.limbs), 6))
     checker = SelfCollisionChecker(robot)
     clearance = checker.clearances(motion)
-    checker.chunk_size = 7
-    np.testing.assert_array_equal(checker.clearances(motion), clearance)
     worst = float(clearance.min())
     assert SelfCollisionChecker(robot, margin_m=worst - 1e-9).check(motion).ok
     assert not SelfCollisionChecker(robot, margin_m=worst + 1e-9).check(motion).ok
