@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from microgait.control.computed_torque import ComputedTorqueController, ControlGains
+from microgait.control.stability import check_controller_stability
 from microgait.courses import generate_course
 from microgait.courses.anchors import Anchor
 from microgait.execution import kernel, stride_run
@@ -47,6 +48,7 @@ from microgait.execution.trial_end import Traversed, TrialEnd
 from microgait.execution.wrench_check import WrenchCheck
 from microgait.metrics import MetricAccumulator
 from microgait.outcome import FailureReason
+from microgait.planning.coordination import overlap_group_size
 from microgait.planning.gait import GaitParams
 from microgait.planning.stride import (
     LimbContact,
@@ -120,6 +122,18 @@ class TrialRunner:
         self.limb_names = robot.limb_names
         self.controller = ComputedTorqueController(
             self.model, self.index, robot, ControlGains(gait.kp_per_s2, gait.kd_per_s)
+        )
+        #: Eq. (3)'s discrete stability at the start stance, a swing group released; past
+        #: its limit a warning on the ``microgait`` logger, the trial and its gains as they
+        #: are (control.stability)
+        self.controller_stability = check_controller_stability(
+            self.model,
+            self.data,
+            self.index.dof_limb,
+            self.index.gripper_body,
+            self.controller.gains,
+            robot.name,
+            overlap_group_size(gait.swing_order),
         )
         self.planner = StridePlanner(robot, self.course, gait)
         self.metrics = MetricAccumulator(self.dt, robot.total_mass_kg)
