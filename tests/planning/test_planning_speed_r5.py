@@ -78,3 +78,28 @@ def test_compiled_jacobians_and_conditionings_equal_the_per_configuration_refere
             for x in q
         ]
         np.testing.assert_allclose(conditionings(kin, q), want, rtol=1e-12, atol=0)
+
+
+def test_compiled_rotation_checks_equal_the_numpy_checks() -> None:
+    """The validation's deviation and determinant against numpy's, and every error case."""
+    from scipy.spatial.transform import Rotation
+
+    from microgait.errors import ConfigError
+    from microgait.planning._validation import _rotation_checks, as_rotation
+
+    for R in Rotation.random(50, random_state=3).as_matrix():
+        noisy = R + np.random.default_rng(4).normal(scale=1e-7, size=(3, 3))
+        finite, deviation, det = _rotation_checks(noisy)
+        assert finite
+        want = np.max(np.abs(noisy.T @ noisy - np.eye(3)))
+        assert deviation == pytest.approx(want, rel=1e-6, abs=1e-15)
+        assert det == pytest.approx(np.linalg.det(noisy), rel=1e-12)
+        assert np.array_equal(as_rotation(R, "R"), R)
+    for bad, message in (
+        (np.full((3, 3), np.nan), "finite"),
+        (2.0 * np.eye(3), "orthonormal"),
+        (np.diag([1.0, 1.0, -1.0]), "proper"),
+        (np.eye(2), "shape"),
+    ):
+        with pytest.raises(ConfigError, match=message):
+            as_rotation(bad, "R")
