@@ -1,6 +1,6 @@
 """``render_mode="rgb_array"``: the frames of ``microgait trial --video``.
 
-The frame is drawn by :meth:`microgait.execution.session._VideoWriter.frame` itself (the
+The frame is drawn by :meth:`microgait.execution.video_writer.VideoWriter.frame` itself (the
 follow camera, the reference grid, the gripper markers coloured by state and the text
 overlay); :class:`EnvFrames` only sets up what that method reads, without opening an MP4
 writer. (A frame drawer factored out of ``session.py`` would make this a plain call.)
@@ -15,7 +15,8 @@ import numpy as np
 
 from microgait import _gl
 from microgait.errors import ConfigError
-from microgait.execution.session import VIDEO_SIZE, _Overlay, _VideoWriter, reference_geoms
+from microgait.execution.render_geoms import reference_geoms
+from microgait.execution.video_writer import VIDEO_SIZE, Overlay, VideoWriter
 from microgait.robots.mjcf import RobotIndex
 from microgait.robots.spec import RobotSpec
 
@@ -26,8 +27,8 @@ class StrideCount(Protocol):
     strides: int
 
 
-class EnvFrames(_VideoWriter):
-    """``_VideoWriter``'s frames of one environment's world, no video file.
+class EnvFrames(VideoWriter):
+    """``VideoWriter``'s frames of one environment's world, no video file.
 
     Args:
         model, data: the world to draw.
@@ -44,7 +45,7 @@ class EnvFrames(_VideoWriter):
         counter: StrideCount,
     ) -> None:
         try:
-            self.overlay = _Overlay()
+            self.overlay = Overlay()
         except ImportError:
             raise ConfigError(
                 "render_mode", "needs Pillow: pip install 'microgait[video]'"

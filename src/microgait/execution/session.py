@@ -64,10 +64,6 @@ __all__ = [  # the CLI trial and what its callers import from here (re-exported)
     "run_cli_trial",
 ]
 
-#: The old private names of the overlay and the writer (envs/render.py reads them).
-_Overlay = Overlay
-_VideoWriter = VideoWriter
-
 
 def _live_progress(distance: float, stride: int, sim_time: float) -> None:
     sys.stderr.write(
