@@ -1,4 +1,4 @@
-"""Gait parameters (every knob of the planner, with units) and the study's named conditions.
+"""Gait parameters: every knob of the planner, with units and bounds.
 
 The paper's baseline: opt swing order, 30 % overlap of the shorter swing of each
 overlapping pair, stride 0.6 m, maximum base travel speed 0.15 m/s, nominal base height
@@ -9,7 +9,6 @@ overlapping pair, stride 0.6 m, maximum base travel speed 0.15 m/s, nominal base
 from __future__ import annotations
 
 import math
-import re
 from typing import Annotated, Any, Literal
 
 from pydantic import (
@@ -28,6 +27,17 @@ from microgait.constants import (
     DEFAULT_SINGULARITY_THRESHOLD,
 )
 from microgait.errors import ConfigError
+from microgait.planning.gait_conditions import (
+    ALL_CONDITIONS,
+    CONDITION_LIMB_COUNTS,
+    CONDITIONS,
+    HEXAPOD_CONDITIONS,
+    check_condition,
+    condition_applies,
+    condition_params,
+    conditions_for,
+)
+from microgait.planning.gait_overrides import parse_set_option
 
 #: Slowest base or swing speed a gait may ask for [m/s]. The planner samples a stride at
 #: the planning rate and the trial at 1 kHz, so a stride's arrays grow as 1/speed; at this
@@ -248,75 +258,6 @@ class GaitParams(BaseModel):
         return self.model_dump(mode="json")
 
 
-#: The study's gait conditions, each one change from the baseline (methods.tex).
-CONDITIONS: dict[str, dict[str, Any]] = {
-    "baseline": {},
-    "amble": {"swing_order": "amble"},
-    "trot": {"swing_order": "trot"},
-    "overlap-opt": {"overlap": "opt"},
-    "overlap-50": {"overlap": 0.5},
-    "stride-short": {"stride_length_m": 0.3},
-    "speed-slow": {"max_base_speed_m_s": 0.10},
-    "posture-low": {"base_height_m": 0.6},
-}
-
-
-#: Conditions of the canonical hexapod gaits, one change from the baseline each (six-limb
-#: robots; not in CONDITIONS, so a study's default conditions stay the paper's eight).
-HEXAPOD_CONDITIONS: dict[str, dict[str, Any]] = {
-    "tripod": {"swing_order": "tripod"},
-    "ripple": {"swing_order": "ripple"},
-    "wave": {"swing_order": "wave"},
-}
-#: Every named condition.
-ALL_CONDITIONS: dict[str, dict[str, Any]] = CONDITIONS | HEXAPOD_CONDITIONS
-#: The limb counts a condition applies to; a condition not listed applies to any robot
-#: (its changes need no particular limbs). amble and trot are quadruped orders (two limbs
-#: a side), tripod, ripple and wave hexapod orders (three a side).
-CONDITION_LIMB_COUNTS: dict[str, tuple[int, ...]] = {
-    "amble": (4,),
-    "trot": (4,),
-    "tripod": (6,),
-    "ripple": (6,),
-    "wave": (6,),
-}
-
-
-def condition_applies(name: str, n_limbs: int) -> bool:
-    """Whether condition ``name`` is defined for a robot of ``n_limbs`` limbs."""
-    counts = CONDITION_LIMB_COUNTS.get(name)
-    return counts is None or n_limbs in counts
-
-
-def conditions_for(n_limbs: int) -> dict[str, dict[str, Any]]:
-    """The named conditions that apply to a robot of ``n_limbs`` limbs (a fresh copy)."""
-    return {
-        name: dict(changes)
-        for name, changes in ALL_CONDITIONS.items()
-        if condition_applies(name, n_limbs)
-    }
-
-
-def check_condition(name: str, n_limbs: int, robot: str = "the robot") -> None:
-    """Refuse a condition that does not apply to a robot of ``n_limbs`` limbs.
-
-    Raises:
-        ConfigError: (field ``condition``) naming the limb counts it applies to and the
-            conditions that do apply; also for an unknown name.
-    """
-    if name not in ALL_CONDITIONS:
-        raise ConfigError(
-            "condition", f"unknown condition {name!r} (one of {', '.join(ALL_CONDITIONS)})"
-        )
-    if not condition_applies(name, n_limbs):
-        counts = " or ".join(str(n) for n in CONDITION_LIMB_COUNTS[name])
-        raise ConfigError(
-            "condition",
-            f"{name} applies to {counts}-limb robots; {robot} has {n_limbs} limbs "
-            f"(its conditions: {', '.join(conditions_for(n_limbs))})",
-        )
-
-
 def gait_from_dict(data: dict[str, Any], field_prefix: str = "gait") -> GaitParams:
     """Validate gait parameters, raising ConfigError naming the field."""
     try:
@@ -329,67 +270,16 @@ def gait_from_dict(data: dict[str, Any], field_prefix: str = "gait") -> GaitPara
         raise ConfigError(f"{field_prefix}.{loc}" if loc else field_prefix, message) from None
 
 
-def condition_params(name: str, overrides: dict[str, Any] | None = None) -> GaitParams:
-    """Gait parameters of a named condition, with optional overrides (``--set``)."""
-    if name not in ALL_CONDITIONS:
-        raise ConfigError(
-            "condition", f"unknown condition {name!r} (one of {', '.join(ALL_CONDITIONS)})"
-        )
-    return gait_from_dict({**ALL_CONDITIONS[name], **(overrides or {})})
-
-
-#: GaitParams fields that ``--set`` passes on as text, and those it reads as booleans.
-_TEXT_FIELDS = ("swing_order", "overlap", "grasp_yaw", "monitor_contact_model", "repair_triggers")
-_BOOL_FIELDS = ("limb_collisions",)
-_TUPLE_FIELDS = ("monitor_patch_moment_nm", "monitor_force_derating", "monitor_torque_derating")
-#: A number as ``--set`` takes it: ASCII digits, an optional sign, point and exponent (no
-#: "1_000", no digits of other scripts, which float() would take), or inf/nan (refused as
-#: not finite, by name).
-_NUMBER_TEXT = re.compile(
-    r"[+-]?(?:(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|inf(?:inity)?|nan)", re.IGNORECASE
-)
-
-
-def _set_number(key: str, raw: str, what: str) -> float:
-    """One finite number of a ``--set`` value, or a ConfigError naming the key."""
-    if not _NUMBER_TEXT.fullmatch(raw.strip()):  # float() also takes "1_000", other scripts
-        raise ConfigError(f"--set {key}", f"must be {what}, got {raw!r}")
-    try:
-        number = float(raw)
-    except ValueError:
-        raise ConfigError(f"--set {key}", f"must be {what}, got {raw!r}") from None
-    if not math.isfinite(number):
-        raise ConfigError(f"--set {key}", f"must be finite, got {raw!r}")
-    return number
-
-
-def parse_set_option(items: tuple[str, ...] | list[str]) -> dict[str, Any]:
-    """Parse ``key=value`` strings (``--set``) into typed overrides of GaitParams fields."""
-    fields = GaitParams.model_fields
-    out: dict[str, Any] = {}
-    for item in items:
-        key, sep, raw = item.partition("=")
-        key = key.strip()
-        if not sep or not key:
-            raise ConfigError("--set", f"expected key=value, got {item!r}")
-        if key not in fields:
-            raise ConfigError(f"--set {key}", "unknown gait parameter")
-        raw = raw.strip()
-        value: Any = raw
-        if key in _TUPLE_FIELDS:
-            value = [_set_number(key, part, "3 numbers a,b,c") for part in raw.split(",")]
-        elif key == "overlap" and raw != "opt" and _NUMBER_TEXT.fullmatch(raw):
-            value = float(raw)  # --set passes text: a number here is the fraction
-        elif key in _BOOL_FIELDS:
-            if raw.lower() not in ("true", "false"):
-                raise ConfigError(f"--set {key}", f"must be true or false, got {raw!r}")
-            value = raw.lower() == "true"
-        elif key not in _TEXT_FIELDS:
-            number = _set_number(key, raw, "a number")
-            annotation = str(fields[key].annotation)
-            if "int" in annotation and number.is_integer():
-                value = int(number)
-            else:
-                value = number
-        out[key] = value
-    return out
+__all__ = [
+    "ALL_CONDITIONS",
+    "CONDITIONS",
+    "CONDITION_LIMB_COUNTS",
+    "HEXAPOD_CONDITIONS",
+    "GaitParams",
+    "check_condition",
+    "condition_applies",
+    "condition_params",
+    "conditions_for",
+    "gait_from_dict",
+    "parse_set_option",
+]
