@@ -22,6 +22,7 @@ base translation limit, the swing speed limit and the maximum allowable overlap)
 
 from __future__ import annotations
 
+import functools
 import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -73,16 +74,17 @@ class SwingSchedule:
             (t0, t1, swinging limbs, limbs that already re-grasped) for each interval
             between consecutive swing events, covering [0, stride_duration].
         """
-        events = sorted({0.0, self.stride_duration_s, *self.starts_s, *self.ends_s})
+        starts = self.starts_s.tolist()
+        ends = self.ends_s.tolist()
+        limbs = tuple(zip(self.order, starts, ends))
+        events = sorted({0.0, self.stride_duration_s, *starts, *ends})
         out = []
         for t0, t1 in zip(events[:-1], events[1:]):
             if t1 - t0 <= 1e-9:
                 continue
             mid = 0.5 * (t0 + t1)
-            swinging = frozenset(
-                l for l, s, e in zip(self.order, self.starts_s, self.ends_s) if s <= mid < e
-            )
-            done = frozenset(l for l, e in zip(self.order, self.ends_s) if e <= mid)
+            swinging = frozenset(l for l, s, e in limbs if s <= mid < e)
+            done = frozenset(l for l, _, e in limbs if e <= mid)
             out.append((t0, t1, swinging, done))
         return out
 
@@ -96,15 +98,17 @@ def overlap_group_size(policy: str) -> int:
     return _GROUP_SIZES.get(policy, 2)
 
 
-def _overlaps(n: int, group: int) -> list[int]:
+@functools.lru_cache(maxsize=64)
+def _overlaps(n: int, group: int) -> tuple[int, ...]:
     """The swings (0-based) that overlap their predecessor: every one but a group's first."""
-    return [i for i in range(n) if i % group != 0]
+    return tuple(i for i in range(n) if i % group != 0)
 
 
 def _pair_min_lengths(lengths: np.ndarray, group: int = 2) -> float:
     """Sum over overlapping consecutive swings ((1-2), (3-4), ... for pairs) of the
     shorter swing's path length."""
-    return float(sum(min(lengths[i - 1], lengths[i]) for i in _overlaps(len(lengths), group)))
+    values = lengths.tolist()
+    return float(sum(min(values[i - 1], values[i]) for i in _overlaps(len(values), group)))
 
 
 def _n_pairs(n: int, group: int = 2) -> int:
@@ -112,28 +116,49 @@ def _n_pairs(n: int, group: int = 2) -> int:
     return len(_overlaps(n, group))
 
 
+@dataclass(frozen=True)
+class _LengthSums:
+    """What the timing formulas take from a stride's path lengths, computed once."""
+
+    n: int
+    pairs: int  # overlapping transitions
+    total: float  # sum of the path lengths (numpy's summation)
+    pair_min: float  # sum of the shorter path of each overlapping pair
+
+    @classmethod
+    def of(cls, gait: GaitParams, lengths: np.ndarray) -> _LengthSums:
+        group = overlap_group_size(gait.swing_order)
+        n = len(lengths)
+        return cls(n, _n_pairs(n, group), float(lengths.sum()), _pair_min_lengths(lengths, group))
+
+
+def _swing_time(t_g: float, sums: _LengthSums, k: float, alpha: float) -> float:
+    return t_g * (sums.n - alpha * sums.pairs) + k * (sums.total - alpha * sums.pair_min)
+
+
+def _optimal_overlap(
+    gait: GaitParams, sums: _LengthSums, t_g: float, k_min: float, base_duration_s: float
+) -> float:
+    need = _swing_time(t_g, sums, k_min, 0.0) - base_duration_s
+    if need <= 0.0:
+        return 0.0
+    per_alpha = t_g * sums.pairs + k_min * sums.pair_min
+    if per_alpha <= 0.0:  # nothing overlaps (wave): no overlap can shorten the swings
+        return 0.0
+    return float(min(gait.max_overlap, need / per_alpha))
+
+
 def swing_time(gait: GaitParams, lengths: np.ndarray, k: float, alpha: float) -> float:
     """Stride duration of the swings alone for a time scale k and overlap alpha [s]."""
     t_g = gait.release_time_s + gait.grasp_time_s
-    n = len(lengths)
-    group = overlap_group_size(gait.swing_order)
-    return t_g * (n - alpha * _n_pairs(n, group)) + k * (
-        lengths.sum() - alpha * _pair_min_lengths(lengths, group)
-    )
+    return _swing_time(t_g, _LengthSums.of(gait, lengths), k, alpha)
 
 
 def optimal_overlap(gait: GaitParams, lengths: np.ndarray, base_duration_s: float) -> float:
     """Smallest overlap that lets the swings fit the base's duration (capped at max_overlap)."""
     k_min = QUINTIC_PEAK_RATIO / gait.swing_speed_limit_m_s
     t_g = gait.release_time_s + gait.grasp_time_s
-    need = swing_time(gait, lengths, k_min, 0.0) - base_duration_s
-    if need <= 0.0:
-        return 0.0
-    group = overlap_group_size(gait.swing_order)
-    per_alpha = t_g * _n_pairs(len(lengths), group) + k_min * _pair_min_lengths(lengths, group)
-    if per_alpha <= 0.0:  # nothing overlaps (wave): no overlap can shorten the swings
-        return 0.0
-    return float(min(gait.max_overlap, need / per_alpha))
+    return _optimal_overlap(gait, _LengthSums.of(gait, lengths), t_g, k_min, base_duration_s)
 
 
 def build_schedule(
@@ -145,31 +170,33 @@ def build_schedule(
     """Swing durations and start times of a stride (see the module docstring)."""
     order = tuple(order)
     lengths = np.array([path_lengths_m[l] for l in order], dtype=float)
+    sums = _LengthSums.of(gait, lengths)
+    k_min = QUINTIC_PEAK_RATIO / gait.swing_speed_limit_m_s
+    t_g = gait.release_time_s + gait.grasp_time_s
     alpha = (
-        optimal_overlap(gait, lengths, base_duration_s)
+        _optimal_overlap(gait, sums, t_g, k_min, base_duration_s)
         if gait.overlap == "opt"
         else float(gait.overlap)
     )
-    k_min = QUINTIC_PEAK_RATIO / gait.swing_speed_limit_m_s
-    t_swing = swing_time(gait, lengths, k_min, alpha)
+    t_swing = _swing_time(t_g, sums, k_min, alpha)
     stride = max(base_duration_s, t_swing)
-    t_g = gait.release_time_s + gait.grasp_time_s
-    n = len(order)
+    n = sums.n
     group = overlap_group_size(gait.swing_order)
-    denominator = lengths.sum() - alpha * _pair_min_lengths(lengths, group)
-    k = (stride - t_g * (n - alpha * _n_pairs(n, group))) / denominator
+    denominator = sums.total - alpha * sums.pair_min
+    k = (stride - t_g * (n - alpha * sums.pairs)) / denominator
     durations = t_g + k * lengths
-    starts = np.zeros(n)
+    d = durations.tolist()
+    starts = [0.0] * n
     t = 0.0
     for i in range(n):
         if i % group != 0:  # a group's later swing: alpha * shorter swing before the previous ends
-            overlap = alpha * min(durations[i - 1], durations[i])
-            starts[i] = starts[i - 1] + durations[i - 1] - overlap
+            overlap = alpha * min(d[i - 1], d[i])
+            starts[i] = starts[i - 1] + d[i - 1] - overlap
         else:
             starts[i] = t
-        t = starts[i] + durations[i]
+        t = starts[i] + d[i]
     return SwingSchedule(
-        order, alpha, float(k), durations, starts, float(t), t_swing > base_duration_s
+        order, alpha, float(k), durations, np.array(starts), float(t), t_swing > base_duration_s
     )
 
 

@@ -21,6 +21,7 @@ current and target grasp poses.
 
 from __future__ import annotations
 
+import copy
 import math
 from functools import lru_cache
 
@@ -45,6 +46,11 @@ _PEAK_SEARCH_SAMPLES = 257
 """Grid of τ on which the transit's fastest instant is bracketed before refinement."""
 _PEAK_SEARCH_XATOL = 1e-10
 """Absolute τ tolerance of the bounded refinement of the transit peak speed [-]."""
+
+
+_LENGTH_CACHE_SIZE = 512
+"""Transit lengths kept by :meth:`TransitCurve.length_m` (cleared when full)."""
+_LENGTHS: dict[tuple[object, ...], float] = {}
 
 
 @lru_cache(maxsize=1)
@@ -92,6 +98,13 @@ class TransitCurve:
             float(lift_m),
         )
 
+    def with_lift(self, lift_m: float) -> TransitCurve:
+        """The same curve with another lift ``h`` (the slerp axis is not found again)."""
+        curve = copy.copy(self)
+        curve.lift_m = lift_m
+        curve.kernel_args = (*self.kernel_args[:5], float(lift_m))
+        return curve
+
     def evaluate(self, u: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """Curve at path parameters ``u`` (n,).
 
@@ -136,9 +149,29 @@ class TransitCurve:
         return self.delta + w @ self.R_start.T
 
     def length_m(self) -> float:
-        """Arc length ``∫₀¹ |p'(u)| du`` by composite Gauss–Legendre quadrature [m]."""
-        u, w = _transit_quadrature()
-        return float(w @ np.linalg.norm(self.dp_du(u), axis=1))
+        """Arc length ``∫₀¹ |p'(u)| du`` by composite Gauss–Legendre quadrature [m].
+
+        A swing's transit is measured several times while it is planned (its path length
+        to size the durations, then each plan of the swing): the lengths of recent curves
+        are kept, keyed by every input of :meth:`dp_du`, so a repeat returns the same float.
+        """
+        R = np.asarray(self.R_start)
+        key = (
+            self.delta.tobytes(),
+            R.dtype.str,
+            R.tobytes(),
+            self.rotvec_body.tobytes(),
+            self.clearance_m,
+            self.lift_m,
+        )
+        length = _LENGTHS.get(key)
+        if length is None:
+            u, w = _transit_quadrature()
+            length = float(w @ np.linalg.norm(self.dp_du(u), axis=1))
+            if len(_LENGTHS) >= _LENGTH_CACHE_SIZE:
+                _LENGTHS.clear()
+            _LENGTHS[key] = length
+        return length
 
     def peak_rate(self) -> float:
         """``max_τ |p'(u(τ))| du/dτ`` [m]: the peak speed times the transit duration."""
