@@ -24,11 +24,8 @@ import numpy as np
 from microgait.kinematics.rotation import (
     axis_rotation,
     axis_rotation_compiled,
-    axis_rotations,
-    rotations_from,
-    skew,
 )
-from microgait.robots.spec import AXIS_VECTORS, CLASSIC_LINK_JOINTS, LimbSpec, RobotSpec
+from microgait.robots.spec import AXIS_VECTORS, LimbSpec, RobotSpec
 
 _DOWN = np.array([0.0, 0.0, -1.0])
 
@@ -229,80 +226,107 @@ HIP, KNEE, WRIST, EE = 0, 1, 2, 3
 
 
 class ChainPoints:
-    """Vectorized FK of the chain points (hip, every link's end) of every limb.
+    """Compiled FK of the chain points (hip, every link's end) of every limb.
 
     For the paper's layout these are the hip, knee, wrist and end-effector points. Limbs
     with fewer links than the robot's longest repeat their end-effector point, so every
-    limb has ``n_points`` (:attr:`n_points`) points.
+    limb has ``n_points`` (:attr:`n_points`) points. One numba kernel
+    (:func:`_chain_points`) rotates each limb's frame joint by joint, for any layout.
     """
 
     def __init__(self, robot: RobotSpec) -> None:
         limbs = robot.limbs
         self.n_limbs = len(limbs)
         self.n_joints = robot.n_joints
-        self.slices = robot.joint_slices()
         self.n_points = max(len(limb.link_lengths_m) for limb in limbs) + 1
-        self.hips = np.array([limb.mount_position_m for limb in limbs])
-        self.mounts = np.array([limb.rotation_limb_to_base() for limb in limbs])
-        self.classic = all(
-            len(limb.joints) == 6 and limb.link_carriers == CLASSIC_LINK_JOINTS for limb in limbs
+        self.hips = np.array([limb.mount_position_m for limb in limbs], dtype=float)
+        self.mounts = np.array([limb.rotation_limb_to_base() for limb in limbs], dtype=float)
+        #: every limb has the paper's six joints: (n, n_limbs, 6) angles are accepted too
+        self.six_joint = all(len(limb.joints) == 6 for limb in limbs)
+        kinematics = [LimbKinematics(limb) for limb in limbs]
+        #: per limb, its first column in a whole-body joint vector (and the end)
+        self._starts = np.array(
+            [0, *np.cumsum([kin.n_joints for kin in kinematics])], dtype=np.int64
         )
-        self.kinematics = [LimbKinematics(limb) for limb in limbs]
-        if self.classic:
-            self.axes = np.array([[AXIS_VECTORS[j.axis] for j in limb.joints] for limb in limbs])
-            self.lengths = np.array([limb.link_lengths_m for limb in limbs])
-            # Rodrigues R = I cos + K sin + k k^T (1 - cos) with constant K and k k^T.
-            self._skew = skew(self.axes)  # (L, 6, 3, 3)
-            self._outer = self.axes[..., :, None] * self.axes[..., None, :]
+        self._axes = np.ascontiguousarray(np.vstack([kin.axes_local for kin in kinematics]))
+        #: per whole-body joint, the length of the link it carries (NaN: none)
+        self._carried = np.array(
+            [kin.link_after.get(i, np.nan) for kin in kinematics for i in range(kin.n_joints)]
+        )
 
     def __call__(self, q: np.ndarray) -> np.ndarray:
         """Chain points (n, n_limbs, n_points, 3) of configurations ``q``: (n, n_joints),
         or (n, n_limbs, 6) where every limb has six joints."""
         q = np.asarray(q, dtype=float)
-        if q.ndim == 2 and q.shape[1] == self.n_joints:
-            if self.classic:
-                q = q.reshape(len(q), self.n_limbs, 6)
-            else:
-                return self._general(q)
-        if not self.classic or q.ndim != 3 or q.shape[1:] != (self.n_limbs, 6):
+        if self.six_joint and q.ndim == 3 and q.shape[1:] == (self.n_limbs, 6):
+            q = q.reshape(len(q), self.n_joints)
+        if q.ndim != 2 or q.shape[1] != self.n_joints:
             raise ValueError(
                 f"joint angles must have shape (n, {self.n_joints})"
-                + (f" or (n, {self.n_limbs}, 6)" if self.classic else "")
+                + (f" or (n, {self.n_limbs}, 6)" if self.six_joint else "")
                 + f", got {q.shape}"
             )
-        R = rotations_from(np.cos(q), np.sin(q), self._skew, self._outer)  # (n, L, 6, 3, 3)
-        R01 = self.mounts @ R[:, :, 0] @ R[:, :, 1]
-        R012 = R01 @ R[:, :, 2]
-        # Link 3 direction: the -z column of R012 R3 R4 R5, as matrix-vector products.
-        tool_z = R[:, :, 5, :, 2]
-        for i in (4, 3):
-            tool_z = np.einsum("nlij,nlj->nli", R[:, :, i], tool_z)
-        tool_z = np.einsum("nlij,nlj->nli", R012, tool_z)
-        L = self.lengths
-        hip = np.broadcast_to(self.hips, R01.shape[:2] + (3,))
-        knee = hip - L[:, 0, None] * R01[..., :, 2]
-        wrist = knee - L[:, 1, None] * R012[..., :, 2]
-        ee = wrist - L[:, 2, None] * tool_z
-        return np.stack([hip, knee, wrist, ee], axis=-2)
-
-    def _general(self, q: np.ndarray) -> np.ndarray:
-        """Any layout: each limb's chain rotated joint by joint, all samples at once."""
-        n = len(q)
-        out = np.empty((n, self.n_limbs, self.n_points, 3))
-        for k, (kin, cols) in enumerate(zip(self.kinematics, self.slices)):
-            qk = q[:, cols]
-            R = np.broadcast_to(kin.rotation_mount, (n, 3, 3)).copy()
-            point = np.broadcast_to(kin.hip, (n, 3)).copy()
-            out[:, k, 0] = point
-            p = 1
-            for i in range(kin.n_joints):
-                R = R @ axis_rotations(kin.axes_local[i], qk[:, i])
-                if i in kin.link_after:
-                    point = point - kin.link_after[i] * R[:, :, 2]
-                    out[:, k, p] = point
-                    p += 1
-            out[:, k, p:] = point[:, None, :]
+        out: np.ndarray = _chain_points(
+            np.ascontiguousarray(q),
+            self._starts,
+            self._axes,
+            self._carried,
+            self.mounts,
+            self.hips,
+            self.n_points,
+        )
         return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _chain_points(
+    q: np.ndarray,
+    starts: np.ndarray,
+    axes: np.ndarray,
+    carried: np.ndarray,
+    mounts: np.ndarray,
+    hips: np.ndarray,
+    n_points: int,
+) -> np.ndarray:
+    """(n, n_limbs, n_points, 3) chain points of configurations (n, n_joints): per limb
+    ``k`` (joints ``starts[k]:starts[k + 1]``), ``R`` starts at its mount and is
+    multiplied on the right by each joint's rotation (:func:`axis_rotation`'s entries,
+    written into one scratch matrix: calling the compiled :func:`axis_rotation` builds an
+    array per joint and made the kernel 7x slower); a joint carrying a link
+    (``carried``: its length, NaN for none) moves the point by ``-length`` times ``R``'s
+    z column. The last point repeats to ``n_points``."""
+    n = q.shape[0]
+    n_limbs = mounts.shape[0]
+    out = np.empty((n, n_limbs, n_points, 3))
+    R = np.empty((3, 3))
+    A = np.empty((3, 3))
+    T = np.empty((3, 3))
+    point = np.empty(3)
+    for r in range(n):
+        for k in range(n_limbs):
+            R[:, :] = mounts[k]
+            point[:] = hips[k]
+            out[r, k, 0] = point
+            p = 1
+            for i in range(starts[k], starts[k + 1]):
+                x, y, z = axes[i, 0], axes[i, 1], axes[i, 2]
+                c, s = np.cos(q[r, i]), np.sin(q[r, i])
+                C = 1.0 - c
+                A[0, 0], A[0, 1], A[0, 2] = c + x * x * C, x * y * C - z * s, x * z * C + y * s
+                A[1, 0], A[1, 1], A[1, 2] = y * x * C + z * s, c + y * y * C, y * z * C - x * s
+                A[2, 0], A[2, 1], A[2, 2] = z * x * C - y * s, z * y * C + x * s, c + z * z * C
+                for m in range(3):
+                    for col in range(3):
+                        T[m, col] = R[m, 0] * A[0, col] + R[m, 1] * A[1, col] + R[m, 2] * A[2, col]
+                R[:, :] = T
+                if not np.isnan(carried[i]):
+                    for m in range(3):
+                        point[m] = point[m] - carried[i] * R[m, 2]
+                    out[r, k, p] = point
+                    p += 1
+            for extra in range(p, n_points):
+                out[r, k, extra] = point
+    return out
 
 
 def limb_points(robot: RobotSpec, q: np.ndarray) -> np.ndarray:
