@@ -56,8 +56,10 @@ def test_wall_time_budget_ends_the_trial_as_timeout() -> None:
     assert elapsed < WALL_BUDGET_S + WALL_SLACK_S + 2.0  # + building the scene
 
 
-#: Wall budget of the planning test [s]: well below the ~0.4 s the failing search takes.
-PLANNING_BUDGET_S = 0.1
+#: Wall budget of the planning test [s]: well below the time the failing search takes
+#: (its candidates cost milliseconds each; the whole search took ~0.4 s in 2025 and 0.065 s
+#: on a fresh CI machine after the planning rounds of December 2026).
+PLANNING_BUDGET_S = 0.005
 
 
 def test_wall_time_budget_also_bounds_planning() -> None:
