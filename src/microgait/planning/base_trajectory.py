@@ -33,13 +33,15 @@ position; the jerk is bounded but steps at the blend ends). Each blend covers
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from microgait.errors import ConfigError
-from microgait.kinematics.rotation import relative_rotvec, rotvec_exp
+from microgait.kinematics.rotation import relative_rotvec
 from microgait.planning._validation import as_position, as_rotation, as_times
 
 FloatArray = NDArray[np.float64]
@@ -133,25 +135,7 @@ class TrapezoidProfile:
         Returns:
             s (n,) [-], ṡ (n,) [1/s], s̈ (n,) [1/s²].
         """
-        duration = self.duration_s
-        times = np.clip(as_times(t), 0.0, duration)
-        mirrored = times > 0.5 * duration
-        # Time from the nearer end of the stride, in [0, T/2]; the second half mirrors it.
-        tau = np.where(mirrored, duration - times, times)
-        blend = self.blend_duration_s
-        cruise_rate = self.peak_sdot
-        in_blend = tau < blend
-        x = np.minimum(tau / blend, 1.0)
-        s_near = np.where(
-            in_blend,
-            cruise_rate * blend * x**3 * (1.0 - 0.5 * x),
-            cruise_rate * (0.5 * blend + (tau - blend)),
-        )
-        sdot = np.where(in_blend, cruise_rate * x * x * (3.0 - 2.0 * x), cruise_rate)
-        sddot_near = np.where(in_blend, 6.0 * cruise_rate / blend * x * (1.0 - x), 0.0)
-        s = np.where(mirrored, 1.0 - s_near, s_near)
-        sddot = np.where(mirrored, -sddot_near, sddot_near)
-        return s, sdot, sddot
+        return _profile_many(as_times(t), self.duration_s, self.blend_duration_s, self.peak_sdot)
 
     def s(self, t: ArrayLike) -> FloatArray:
         """Path parameter (n,) in [0, 1] at times ``t`` (n,) [s]."""
@@ -268,17 +252,116 @@ class BaseTrajectory:
             :class:`BaseSamples` with a leading axis of n samples. The end samples
             (``s = 0`` and ``s = 1``) return ``p0, R0`` and ``p1, R1`` exactly.
         """
-        s, sdot, sddot = self.profile.evaluate(t)
-        delta = self.p1 - self.p0
-        positions = (1.0 - s)[:, None] * self.p0 + s[:, None] * self.p1
-        rotations = self.R0 @ rotvec_exp(self._rotvec_body, s)  # the slerp, by Rodrigues
-        rotations[s <= 0.0] = self.R0
-        rotations[s >= 1.0] = self.R1
+        profile = self.profile
+        positions, rotations, velocity, omega, acceleration, alpha = _base_states(
+            as_times(t),
+            profile.duration_s,
+            profile.blend_duration_s,
+            profile.peak_sdot,
+            self.p0,
+            self.p1,
+            self.R0,
+            self.R1,
+            self._rotvec_body,
+            self._rotvec_world,
+        )
         return BaseSamples(
             positions=positions,
             rotations=rotations,
-            linear_velocity=sdot[:, None] * delta,
-            angular_velocity=sdot[:, None] * self._rotvec_world,
-            linear_acceleration=sddot[:, None] * delta,
-            angular_acceleration=sddot[:, None] * self._rotvec_world,
+            linear_velocity=velocity,
+            angular_velocity=omega,
+            linear_acceleration=acceleration,
+            angular_acceleration=alpha,
         )
+
+
+@numba.njit(cache=True, nogil=True)
+def _profile_point(time: float, duration: float, blend: float, rate: float) -> tuple:
+    """``s``, ``ṡ``, ``s̈`` of the trapezoid profile at one time (clipped to ``[0, T]``);
+    the second half mirrors the first about ``T / 2``."""
+    t = min(max(time, 0.0), duration)
+    mirrored = t > 0.5 * duration
+    tau = duration - t if mirrored else t  # time from the nearer end, in [0, T/2]
+    if tau < blend:
+        x = min(tau / blend, 1.0)
+        s_near = rate * blend * x**3 * (1.0 - 0.5 * x)
+        sdot = rate * x * x * (3.0 - 2.0 * x)
+        sddot = 6.0 * rate / blend * x * (1.0 - x)
+    else:
+        s_near = rate * (0.5 * blend + (tau - blend))
+        sdot = rate
+        sddot = 0.0
+    if mirrored:
+        return 1.0 - s_near, sdot, -sddot
+    return s_near, sdot, sddot
+
+
+@numba.njit(cache=True, nogil=True)
+def _profile_many(times: FloatArray, duration: float, blend: float, rate: float) -> tuple:
+    n = times.shape[0]
+    s, sdot, sddot = np.empty(n), np.empty(n), np.empty(n)
+    for i in range(n):
+        s[i], sdot[i], sddot[i] = _profile_point(times[i], duration, blend, rate)
+    return s, sdot, sddot
+
+
+@numba.njit(cache=True, nogil=True)
+def _base_states(
+    times: FloatArray,
+    duration: float,
+    blend: float,
+    rate: float,
+    p0: FloatArray,
+    p1: FloatArray,
+    R0: FloatArray,
+    R1: FloatArray,
+    rotvec_body: FloatArray,
+    rotvec_world: FloatArray,
+) -> tuple:
+    """Every :class:`BaseSamples` array at ``times`` in one pass: the line, the slerp
+    ``R0 exp(s [v]x)`` by Rodrigues (exactly ``R0`` / ``R1`` at ``s = 0`` / ``1``) and the
+    rates ``ṡ``, ``s̈`` times the displacement and the world rotation vector."""
+    n = times.shape[0]
+    positions = np.empty((n, 3))
+    rotations = np.empty((n, 3, 3))
+    velocity, omega = np.empty((n, 3)), np.empty((n, 3))
+    acceleration, alpha = np.empty((n, 3)), np.empty((n, 3))
+    angle = math.sqrt(rotvec_body[0] ** 2 + rotvec_body[1] ** 2 + rotvec_body[2] ** 2)
+    k = rotvec_body / angle if angle > 0.0 else np.zeros(3)
+    E = np.empty((3, 3))
+    for i in range(n):
+        s, sdot, sddot = _profile_point(times[i], duration, blend, rate)
+        for a in range(3):
+            delta = p1[a] - p0[a]
+            positions[i, a] = (1.0 - s) * p0[a] + s * p1[a]
+            velocity[i, a] = sdot * delta
+            acceleration[i, a] = sddot * delta
+            omega[i, a] = sdot * rotvec_world[a]
+            alpha[i, a] = sddot * rotvec_world[a]
+        if s <= 0.0:
+            rotations[i] = R0
+            continue
+        if s >= 1.0:
+            rotations[i] = R1
+            continue
+        c, sn = math.cos(s * angle), math.sin(s * angle)
+        x, y, z = k[0], k[1], k[2]
+        E[0, 0], E[0, 1], E[0, 2] = (
+            c + (1.0 - c) * (x * x),
+            -sn * z + (1.0 - c) * (x * y),
+            sn * y + (1.0 - c) * (x * z),
+        )
+        E[1, 0], E[1, 1], E[1, 2] = (
+            sn * z + (1.0 - c) * (y * x),
+            c + (1.0 - c) * (y * y),
+            -sn * x + (1.0 - c) * (y * z),
+        )
+        E[2, 0], E[2, 1], E[2, 2] = (
+            -sn * y + (1.0 - c) * (z * x),
+            sn * x + (1.0 - c) * (z * y),
+            c + (1.0 - c) * (z * z),
+        )
+        for a in range(3):
+            for b in range(3):
+                rotations[i, a, b] = R0[a, 0] * E[0, b] + R0[a, 1] * E[1, b] + R0[a, 2] * E[2, b]
+    return positions, rotations, velocity, omega, acceleration, alpha

@@ -89,9 +89,12 @@ class OrderScorer:
         """U_b of a stride in the base frame ``R_mid`` at its middle."""
         d = (base.p1 - base.p0) @ R_mid
         axis = base.rotvec_world @ R_mid
-        force = np.array([d, -d]) if np.linalg.norm(d) > 1e-9 else None
-        torque = np.array([axis, -axis]) if np.linalg.norm(axis) > 1e-6 else None
-        return DisturbanceDirections(force=force, torque=torque)
+        # The rows are finite planner values: normalized in one pass, as the validating
+        # constructor would (an absent side is an empty set there too).
+        force = [d, -d] if np.linalg.norm(d) > 1e-9 else []
+        torque = [axis, -axis] if np.linalg.norm(axis) > 1e-6 else []
+        rows = np.array([*force, *torque]).reshape(-1, 3)
+        return DisturbanceDirections.of_unit_rows(*unit_row_groups(rows, (len(force), len(torque))))
 
     # -- configurations ----------------------------------------------------------------
     def _unique_configurations(
