@@ -240,3 +240,13 @@ def _check_writable(flag: str, path: Path) -> None:
         raise ConfigError(flag, f"folder {str(folder)!r} does not exist")
     if not os.access(folder, os.W_OK):
         raise ConfigError(flag, f"folder {str(folder)!r} is not writable")
+
+
+#: ``--robot`` of the commands that take one robot (trial, scene, export, robustness): one
+#: definition, so that its help names the built-ins in one place.
+robot_option = click.option(
+    "--robot",
+    "robot_name",
+    required=True,
+    help="Built-in robot (ypp, rpp, hex6, ypp7) or a robot TOML file.",
+)

@@ -11,17 +11,12 @@ from pathlib import Path
 
 import click
 
-from microgait.cli._common import _condition_names, _LazyHelpOption, _seed, main
+from microgait.cli._common import _condition_names, _LazyHelpOption, _seed, main, robot_option
 from microgait.errors import ConfigError
 
 
 @main.command()
-@click.option(
-    "--robot",
-    "robot_name",
-    required=True,
-    help="Built-in robot (ypp, rpp, hex6, ypp7) or a robot TOML file.",
-)
+@robot_option
 @click.option(
     "--condition",
     default="baseline",

@@ -18,17 +18,13 @@ from microgait.cli._common import (
     _seed,
     _wall_budget,
     main,
+    robot_option,
 )
 from microgait.errors import ConfigError, KinematicsError
 
 
 @main.command()
-@click.option(
-    "--robot",
-    "robot_name",
-    required=True,
-    help="Built-in robot (ypp, rpp, hex6, ypp7) or a robot TOML file.",
-)
+@robot_option
 @click.option("--course-seed", required=True, callback=_seed, help="Course seed.")
 @click.option(
     "--condition",

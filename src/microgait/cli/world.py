@@ -12,6 +12,7 @@ from microgait.cli._common import (
     _check_output_file,
     _seed,
     main,
+    robot_option,
 )
 from microgait.errors import ConfigError, KinematicsError
 
@@ -38,12 +39,7 @@ def course(seed: int, as_json: bool) -> None:
 
 
 @main.command()
-@click.option(
-    "--robot",
-    "robot_name",
-    required=True,
-    help="Built-in robot (ypp, rpp, hex6, ypp7) or a robot TOML file.",
-)
+@robot_option
 @click.option("--course-seed", required=True, callback=_seed, help="Course seed.")
 @click.option(
     "--base-height", type=float, default=0.8, show_default=True, help="Nominal base height [m]."
@@ -74,12 +70,7 @@ def scene(robot_name: str, course_seed: int, base_height: float, out: Path) -> N
 
 
 @main.command()
-@click.option(
-    "--robot",
-    "robot_name",
-    required=True,
-    help="Built-in robot (ypp, rpp, hex6, ypp7) or a robot TOML file.",
-)
+@robot_option
 @click.option(
     "--format",
     "fmt",
