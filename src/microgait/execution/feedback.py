@@ -21,6 +21,7 @@ from scipy.interpolate import CubicSpline
 from scipy.spatial.transform import Rotation
 
 from microgait.execution.grippers import Event, GripperEvent
+from microgait.execution.joint_targets import write_blended
 from microgait.planning.swing import APPROACH, GRASP
 
 if TYPE_CHECKING:
@@ -252,10 +253,4 @@ def rebase(
             end_velocity = qd_des[last, cols]
         # C1 at both ends: the re-grasp's planned joint speed, and the plan's (or rest)
         spline = CubicSpline(g, q_grid, axis=0, bc_type=((1, qd_des[s, cols]), (1, end_velocity)))
-        th = t[:n_h]
-        new_q, new_qd, new_qdd = spline(th), spline(th, 1), spline(th, 2)
-        offset = q_des[s, cols] - new_q[0]
-        end = s + n_h
-        q_des[s:end, cols] = new_q + wb[:n_h, None] * offset
-        qd_des[s:end, cols] = new_qd + wbd[:n_h, None] * offset
-        qdd_des[s:end, cols] = new_qdd + wbdd[:n_h, None] * offset
+        write_blended(spline, s, dt, (q_des, qd_des, qdd_des), n_h, cols, (wb, wbd, wbdd))

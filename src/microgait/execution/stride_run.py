@@ -13,10 +13,10 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from microgait.execution import chunk_check, feedback
 from microgait.execution.grippers import Event, GripperEvent, stride_events
+from microgait.execution.joint_targets import stride_targets
 from microgait.execution.options import CHUNK_STEPS
 from microgait.execution.trial_end import Contacts, TrialEnd, bad_state
 from microgait.outcome import FailureReason
@@ -29,9 +29,8 @@ if TYPE_CHECKING:
 def joint_splines(
     runner: TrialRunner, plan: StridePlan, n_steps: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    t = np.arange(n_steps) * runner.dt
-    spline = CubicSpline(plan.times, plan.q, axis=0, bc_type="clamped")
-    return spline(t), spline(t, 1), spline(t, 2)
+    """The stride's 1 kHz joint targets and their rates (:mod:`~microgait.execution.joint_targets`)."""
+    return stride_targets(plan.times, plan.q, n_steps, runner.dt)
 
 
 def execute_stride(runner: TrialRunner, plan: StridePlan, stance: StanceState) -> StanceState:
