@@ -2,7 +2,11 @@
 
 Any robot (``--robot``: a built-in or a robot TOML file). Figures (medians over repeats,
 with min/max); every ratio is taken within one repeat, from figures measured
-interleaved, so the machine's drifting speed cancels:
+interleaved, so the machine's drifting speed cancels. A repeat runs its trial and the
+trial's replays twice, alternating (trial, bare, physics, contact-free, then again), and
+each figure is the better of its two runs: the same estimator on both sides of a ratio,
+which a single trial against the best of two replays was not (a passing disturbance of
+the machine then inflated the trial alone):
 
 * ``bare_step_us`` — ``mj_step`` of the walking scene replaying a recorded trial's controls
   (grippers attached, contacts and sensors as in the trial);
@@ -192,6 +196,52 @@ def _study_floor(robot: str, physics_us: float, log: Callable[[str], None]) -> d
     }
 
 
+def _timed_trial(
+    robot: str, course: int, gait: Any, plan_ms: list[float], score_ms: list[float]
+) -> tuple[dict[str, float], mujoco.MjModel, np.ndarray, list[np.ndarray]]:
+    """One bench trial on ``course`` with its planning timed in place (each stride's plan
+    appended to ``plan_ms``, its order scoring to ``score_ms``): its figures, its model,
+    home pose and logged controls (for the replays)."""
+    log_ctrl: list[np.ndarray] = []
+    runner = TrialRunner(
+        load_robot(robot),
+        course,
+        gait,
+        "baseline",
+        TrialOptions(traversal_m=BENCH_TRAVERSAL_M, ctrl_log=log_ctrl),
+    )
+    home = runner.data.qpos.copy()
+    planner = runner.planner
+    scores_fn = planner.scorer.scores
+    plans_before = len(plan_ms)
+
+    def timed_scores(*args: Any, _fn: Any = scores_fn) -> Any:
+        t = time.perf_counter()
+        out = _fn(*args)
+        score_ms.append((time.perf_counter() - t) * 1e3)
+        return out
+
+    setattr(planner.scorer, "scores", timed_scores)  # time the scoring in place
+    plan_fn = planner.plan
+
+    def timed_plan(stance: Any, deadline: float | None = None, _fn: Any = plan_fn) -> Any:
+        t = time.perf_counter()
+        out = _fn(stance, deadline)
+        plan_ms.append((time.perf_counter() - t) * 1e3)
+        return out
+
+    setattr(planner, "plan", timed_plan)
+    result = runner.run()
+    steps = max(result.sim_steps, 1)
+    figures = {
+        "trial": result.wall_time_s / steps * 1e6,
+        "steps_per_m": result.sim_steps / max(result.distance_m, 1e-9),
+        "planning_s": sum(plan_ms[plans_before:]) / 1e3,
+        "wall_s": result.wall_time_s,
+    }
+    return figures, runner.model, home, log_ctrl
+
+
 def run_bench(
     robot: str = "ypp",
     repeats: int = 3,
@@ -209,49 +259,25 @@ def run_bench(
     plan_ms: list[float] = []
     score_ms: list[float] = []
     for r in range(repeats):
-        say(f"bench: repeat {r + 1}/{repeats}: a {BENCH_TRAVERSAL_M} m trial, then its replays")
-        log_ctrl: list[np.ndarray] = []
-        runner = TrialRunner(
-            load_robot(robot),
-            r,
-            gait,
-            "baseline",
-            TrialOptions(traversal_m=BENCH_TRAVERSAL_M, ctrl_log=log_ctrl),
+        say(
+            f"bench: repeat {r + 1}/{repeats}: a {BENCH_TRAVERSAL_M} m trial and its replays, twice"
         )
-        home = runner.data.qpos.copy()
-        planner = runner.planner
-        scores_fn = planner.scorer.scores
-        plans_before = len(plan_ms)
-
-        def timed_scores(*args: Any, _fn: Any = scores_fn) -> Any:
-            t = time.perf_counter()
-            out = _fn(*args)
-            score_ms.append((time.perf_counter() - t) * 1e3)
-            return out
-
-        setattr(planner.scorer, "scores", timed_scores)  # time the scoring in place
-        plan_fn = planner.plan
-
-        def timed_plan(stance: Any, deadline: float | None = None, _fn: Any = plan_fn) -> Any:
-            t = time.perf_counter()
-            out = _fn(stance, deadline)
-            plan_ms.append((time.perf_counter() - t) * 1e3)
-            return out
-
-        setattr(planner, "plan", timed_plan)
-        result = runner.run()
-        steps = max(result.sim_steps, 1)
-        m["trial"].append(result.wall_time_s / steps * 1e6)
-        m["steps_per_m"].append(result.sim_steps / max(result.distance_m, 1e-9))
-        m["planning_s"].append(sum(plan_ms[plans_before:]) / 1e3)
-        m["wall_s"].append(result.wall_time_s)
-        ctrl = np.array(log_ctrl)
-        # interleaved: bare, physics, contact-free, then again; each figure the better of two
+        # interleaved: trial, bare, physics, contact-free, then all again; each figure is
+        # the better of its two (the same estimator for a ratio's both sides)
+        runs: list[dict[str, float]] = []
         pairs: dict[str, list[float]] = {"bare": [], "physics": [], "free": []}
+        ctrl: np.ndarray | None = None
         for _ in range(2):
-            pairs["bare"].append(_replay(runner.model, home, ctrl) * 1e6)
-            pairs["physics"].append(_replay(runner.model, home, ctrl, _SENSORS_OFF) * 1e6)
-            pairs["free"].append(_replay(runner.model, home, ctrl, _CONTACTS_OFF) * 1e6)
+            run, model, home, log_ctrl = _timed_trial(robot, r, gait, plan_ms, score_ms)
+            runs.append(run)
+            if ctrl is None:
+                ctrl = np.array(log_ctrl)
+            pairs["bare"].append(_replay(model, home, ctrl) * 1e6)
+            pairs["physics"].append(_replay(model, home, ctrl, _SENSORS_OFF) * 1e6)
+            pairs["free"].append(_replay(model, home, ctrl, _CONTACTS_OFF) * 1e6)
+        best = min(runs, key=lambda run: run["trial"])
+        for key in ("trial", "steps_per_m", "planning_s", "wall_s"):
+            m[key].append(best[key])
         for key, values in pairs.items():
             m[key].append(min(values))
     ratio = {
