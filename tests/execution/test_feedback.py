@@ -15,14 +15,13 @@ from scipy.spatial.transform import Rotation
 
 from microgait.execution import stride_run
 from microgait.execution.feedback import (
-    GRASP_SEARCH_M,
     REBASE_MIN_S,
     REGRASP_BLEND_S,
     SWING_FEEDBACK_FINE,
-    SWING_FEEDBACK_GAIN,
     SwingFeedback,
     rebase,
 )
+from microgait.execution.feedback_kernels import GRASP_SEARCH_M, SWING_FEEDBACK_GAIN
 from microgait.execution.grippers import GripperEvent, stride_events
 from microgait.execution.trial import TrialRunner
 from microgait.planning.gait import condition_params
@@ -57,7 +56,7 @@ def _world_ee(runner, k, q, base_p, base_R):
 
 
 def _step_in_stage(feedback, calls, k, stages):
-    _, stage_of, _, _ = feedback._samples[k]
+    _, stage_of, _, _, _ = feedback._samples[k]
     for s in sorted(calls):
         if k in calls[s] and int(stage_of[s // SWING_FEEDBACK_FINE]) in stages:
             return s
@@ -84,7 +83,7 @@ def test_fine_feedback_puts_the_gripper_on_its_planned_pose_from_the_measured_ba
     before = _world_ee(runner, k, q_des[s, cols], base_p, base_R)[0]
     feedback.update(q_des, s, [k], base_p, base_R, touching)
     p, R = _world_ee(runner, k, q_des[s, cols] + correction[cols], base_p, base_R)
-    _, _, positions, rotations = feedback._samples[k]
+    _, _, positions, rotations, _ = feedback._samples[k]
     i = s // SWING_FEEDBACK_FINE
     assert np.linalg.norm(before - positions[i]) > 5e-3  # the drift moved the gripper
     np.testing.assert_allclose(p, positions[i], atol=1e-9)
@@ -105,7 +104,7 @@ def test_transit_feedback_closes_the_gap_by_its_gain_per_update(stride):
     for n, c in enumerate(gaps, start=1):
         np.testing.assert_allclose(c, full * (1 - (1 - SWING_FEEDBACK_GAIN) ** n), atol=1e-12)
     p, _ = _world_ee(runner, k, q_des[s, cols] + full, base_p, base_R)
-    _, _, positions, _ = feedback._samples[k]
+    _, _, positions, _, _ = feedback._samples[k]
     np.testing.assert_allclose(p, positions[s // SWING_FEEDBACK_FINE], atol=1e-9)
 
 
@@ -126,7 +125,7 @@ def test_an_untouched_gripper_searches_into_the_rail_in_the_grasp_stage(stride):
         touch_states[touching_k] = _world_ee(
             runner, k, q_des[s, cols] + correction[cols], base_p, base_R
         )
-    local_t, _, positions, rotations = feedback._samples[k]
+    local_t, _, positions, rotations, _ = feedback._samples[k]
     i = s // SWING_FEEDBACK_FINE
     st = plan.swings[runner.limb_names[k]].stage_times
     depth = GRASP_SEARCH_M * min(1.0, (local_t[i] - st[4]) / (st[5] - st[4]))

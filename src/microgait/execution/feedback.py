@@ -20,9 +20,11 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 from scipy.spatial.transform import Rotation
 
+from microgait.execution.feedback_kernels import correct, limb_feedback, limb_target
 from microgait.execution.grippers import Event, GripperEvent
 from microgait.execution.joint_targets import write_blended
-from microgait.planning.swing import APPROACH, GRASP
+from microgait.kinematics.ik import LimbIK
+from microgait.planning.swing import APPROACH
 
 if TYPE_CHECKING:
     from microgait.kinematics import LimbSolver
@@ -32,10 +34,6 @@ if TYPE_CHECKING:
 SWING_FEEDBACK_EVERY = 50
 #: Rate of that feedback in the normal approach and the grasp stage [steps].
 SWING_FEEDBACK_FINE = 10
-#: Low-pass gain of the transit feedback per update (time constant ~ every / gain ms).
-SWING_FEEDBACK_GAIN = 0.5
-#: How far a gripper that has not touched yet keeps moving into the rail in sigma_5 [m].
-GRASP_SEARCH_M = 0.015
 #: Duration over which a re-solved stance target blends in after a re-grasp [s].
 REGRASP_BLEND_S = 0.2
 #: Shortest time over which a measured base offset is blended back to the plan [s].
@@ -50,6 +48,14 @@ def _joint_columns(iks: dict[str, LimbSolver], limb_names: Sequence[str]) -> lis
         out.append(slice(start, start + count))
         start += count
     return out
+
+
+def _closed_form_inputs(ik: LimbSolver) -> tuple[np.ndarray, np.ndarray] | None:
+    """The closed-form IK's constants and wrist indices for the compiled feedback, or
+    None for another solver."""
+    if isinstance(ik, LimbIK):
+        return ik.constants, ik._wrist
+    return None
 
 
 def _quintic_fade(x: np.ndarray) -> np.ndarray:
@@ -67,7 +73,8 @@ class SwingFeedback:
     pose; the low-passed difference to its planned joints is ``correction``, which the
     1 kHz loop adds to the joint command. During the grasp stage a gripper that does not
     touch yet keeps moving along the contact normal into the rail (a guarded approach, up
-    to ``GRASP_SEARCH_M``).
+    to ``GRASP_SEARCH_M``). The arithmetic is compiled
+    (:mod:`~microgait.execution.feedback_kernels`, which holds those two constants).
 
     Args:
         limb_names: the robot's limbs in spec order.
@@ -91,6 +98,9 @@ class SwingFeedback:
         #: per limb, its columns of a whole-body joint vector
         self.columns = _joint_columns(iks, limb_names)
         self._samples: dict[int, tuple[np.ndarray, ...]] = {}
+        #: per limb, the closed-form IK's kernel inputs (constants, wrist), or None for
+        #: another solver (it solves in Python between the feedback's kernels)
+        self._closed_form = [_closed_form_inputs(iks[name]) for name in limb_names]
         self._plan: StridePlan | None = None
 
     def schedule(self, plan: StridePlan, n_steps: int, events: list[Event]) -> dict[int, list[int]]:
@@ -115,7 +125,13 @@ class SwingFeedback:
             local_t = steps * self.dt - plan.schedule.swing_window(name)[0]
             stages = swing.stage_at(local_t)
             sample = swing.sample(local_t)
-            self._samples[k] = (local_t, stages, sample.positions, sample.rotations)
+            self._samples[k] = (
+                np.ascontiguousarray(local_t, dtype=float),
+                np.ascontiguousarray(stages, dtype=np.int64),
+                np.ascontiguousarray(sample.positions, dtype=float),
+                np.ascontiguousarray(sample.rotations, dtype=float),
+                np.array([swing.stage_times[4], swing.stage_times[5]], dtype=float),
+            )
             in_swing = (steps >= window[(GripperEvent.RELEASE, k)]) & (
                 steps < window[(GripperEvent.GRASP_DONE, k)]
             )
@@ -137,26 +153,27 @@ class SwingFeedback:
         returned) from the measured base pose (world) and the grippers' touch flags."""
         assert self._plan is not None, "schedule() prepares the stride"
         i = s // SWING_FEEDBACK_FINE
+        correction = self.correction
         for k in limbs:
+            samples = self._samples[k]
+            col0 = self.columns[k].start
+            touched = bool(touching[k])
+            closed_form = self._closed_form[k]
+            if closed_form is not None:
+                limb_feedback(
+                    i, s, col0, q_des, correction, base_position, base_rotation, touched,
+                    *samples, *closed_form,
+                )  # type: ignore[call-arg]  # fmt: skip
+                continue
             name = self.limb_names[k]
-            times, stages, positions, rotations = self._samples[k]
-            local_t, stage = times[i], int(stages[i])
-            fine = stage >= APPROACH
-            target, rotation = positions[i], rotations[i]
-            if stage == GRASP and not touching[k]:
-                st = self._plan.swings[name].stage_times
-                depth = GRASP_SEARCH_M * min(1.0, (local_t - st[4]) / max(st[5] - st[4], 1e-9))
-                target = target - rotation[:, 2] * depth
-            cols = self.columns[k]
-            q_plan = q_des[s, cols]
-            q = self.iks[name].solve_one(
-                base_rotation.T @ (target - base_position),
-                base_rotation.T @ rotation,
-                q_plan + self.correction[cols],
-            )
+            n_cols = self.columns[k].stop - col0
+            position, rotation, q_ref, gain = limb_target(
+                i, s, col0, n_cols, q_des, correction, base_position, base_rotation, touched,
+                *samples,
+            )  # fmt: skip
+            q = self.iks[name].solve_one(position, rotation, q_ref)
             if q is not None:
-                gain = 1.0 if fine else SWING_FEEDBACK_GAIN
-                self.correction[cols] += gain * ((q - q_plan) - self.correction[cols])
+                correct(np.asarray(q, dtype=float), s, col0, q_des, correction, gain)
 
     def bake_in(self, q_des: np.ndarray, s: int, limb: int) -> None:
         """A limb that re-grasped keeps its correction in its targets from step ``s`` on."""

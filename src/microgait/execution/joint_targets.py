@@ -117,6 +117,7 @@ def stride_targets(
     _sample(x, c, 0, dt, q, qd, qdd, 0, n_steps, 0, _NO_WEIGHTS, _NO_WEIGHTS, _NO_WEIGHTS, False)
     return q, qd, qdd
 
+
 def write_blended(
     spline: CubicSpline,
     first_step: int,
