@@ -103,3 +103,30 @@ def test_the_guarded_approach_presses_only_in_the_grasp_stage_before_touching() 
     depth = GRASP_SEARCH_M * min(1.0, (times[i] - window[0]) / (window[1] - window[0]))
     np.testing.assert_allclose(held - free, base_R.T @ rotations[i][:, 2] * depth, atol=1e-14)
     assert depth > 0.0
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_the_compiled_loop_runs_the_feedback_itself(compiled: bool, monkeypatch) -> None:
+    """The compiled loop runs every limb's feedback in place (tests/test_step_loop.py
+    checks the trial against the Python loop's bit for bit); the Python loop hands each
+    feedback step back to the trial."""
+    from microgait.execution.feedback import SwingFeedback
+    from microgait.execution.trial import TrialOptions, TrialRunner
+    from microgait.planning.gait import condition_params
+
+    calls = []
+    update = SwingFeedback.update
+    monkeypatch.setattr(
+        SwingFeedback, "update", lambda self, *a: calls.append(a[1]) or update(self, *a)
+    )
+    runner = TrialRunner(
+        load_robot("ypp"),
+        2,
+        condition_params("baseline"),
+        "baseline",
+        TrialOptions(max_strides=1, compiled_loop=compiled),
+    )
+    result = runner.run()
+    assert result.strides == 1 and result.failure_reason is None
+    assert (len(calls) == 0) == compiled
+    assert compiled or len(calls) > 100

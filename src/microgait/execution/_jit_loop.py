@@ -46,6 +46,7 @@ from microgait.execution._quiet_layout import (
     P_TRAVERSAL,
     P_X_START,
 )
+from microgait.execution.feedback_kernels import limb_feedback
 
 
 @intrinsic
@@ -202,7 +203,40 @@ def chunk_is_quiet(b, sens, quiet):
 
 
 @numba.njit(nogil=True, cache=True)
-def step_loop(s0, s1, stride, records, mj, law, watch, quiet):
+def swing_feedback(s, q_des, correction, sensordata, feedback):
+    """The swing feedback due at step ``s``, as
+    :meth:`~microgait.execution.feedback.SwingFeedback.update` runs it (the same kernel
+    per limb, limbs in spec order), from the live base pose and touch sensors."""
+    fine, due, times, stages, positions, rotations, windows = feedback[:7]
+    col0, constants, wrist, touch_adr, base_p, base_R = feedback[7:]
+    if due.shape[0] == 0 or s % fine != 0:
+        return
+    i = s // fine
+    if i >= due.shape[0]:
+        return
+    for k in range(due.shape[1]):
+        if due[i, k]:
+            limb_feedback(
+                i,
+                s,
+                col0[k],
+                q_des,
+                correction,
+                base_p,
+                base_R,
+                sensordata[touch_adr[k]] > 0.0,
+                times[k],
+                stages[k],
+                positions[k],
+                rotations[k],
+                windows[k],
+                constants[k],
+                wrist[k],
+            )
+
+
+@numba.njit(nogil=True, cache=True)
+def step_loop(s0, s1, stride, records, mj, law, watch, quiet, feedback):
     """Steps ``s0 .. s1-1`` of a stride; returns ``(step, status)``: ``(s1, 0)`` when all
     ran, ``(s, 1)`` for the step whose state went bad (MuJoCo raised one of the ``bad``
     counters in ``warning``; that step is not recorded), ``(b, 2)`` for a chunk end ``b``
@@ -211,7 +245,9 @@ def step_loop(s0, s1, stride, records, mj, law, watch, quiet):
     ``F_WATCH`` flag the loop does not look: it runs to ``s1`` and returns status 2 when
     ``s1`` ends a chunk (the caller then stops at every chunk end).
 
-    Per step, as the Python loop of :func:`~microgait.execution.stride_run.execute_stride` does it: the command
+    Per step, as the Python loop of :func:`~microgait.execution.stride_run.execute_stride` does it: the
+    swing feedback due then (:func:`swing_feedback`; with no rows in ``feedback``'s due
+    table the trial runs it in Python between calls), the command
     ``q_des[s] + correction``, ``mj_step1``, the computed-torque law of
     :mod:`microgait.control.computed_torque` (its own two functions, compiled), ``mj_step2``,
     the counters, the rows of the stride's buffers.
@@ -227,6 +263,8 @@ def step_loop(s0, s1, stride, records, mj, law, watch, quiet):
         watch: ``warning`` (mjData.warning as ints), ``bad`` (indices of the counters that
             end the trial), ``sensordata``, the motors' ``actuator_force``, ``data.ctrl``.
         quiet: what :func:`chunk_is_quiet` reads.
+        feedback: what :func:`swing_feedback` reads
+            (:meth:`~microgait.execution.feedback.SwingFeedback.loop_inputs`).
     """
     q_des, qd_des, qdd_des = stride
     sens, tau_buf, qvel_buf, q_buf, ctrl_rec = records
@@ -239,6 +277,7 @@ def step_loop(s0, s1, stride, records, mj, law, watch, quiet):
     q_cmd = np.empty(q.shape[0])
     record_ctrl = ctrl_rec.shape[0] > 0
     for s in range(s0, s1):
+        swing_feedback(s, q_des, correction, sensordata, feedback)
         q_cmd[:] = q_des[s] + correction
         _call2(step1, m_ptr, d_ptr)
         _acceleration(q_cmd, q, qd_des[s], qd, qdd_des[s], kp, kd, acc_limb)

@@ -14,7 +14,7 @@ two-contact phases. Two corrections keep the limbs on task:
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from scipy.interpolate import CubicSpline
@@ -101,7 +101,17 @@ class SwingFeedback:
         #: per limb, the closed-form IK's kernel inputs (constants, wrist), or None for
         #: another solver (it solves in Python between the feedback's kernels)
         self._closed_form = [_closed_form_inputs(iks[name]) for name in limb_names]
+        self._col0 = np.array([cols.start for cols in self.columns], dtype=np.int64)
+        #: every limb's closed-form constants and wrist indices stacked (the compiled
+        #: loop's feedback), None where a limb has another solver
+        self._kernel_ik: tuple[np.ndarray, np.ndarray] | None = None
+        if all(inputs is not None for inputs in self._closed_form):
+            self._kernel_ik = (
+                np.array([c[0] for c in self._closed_form if c is not None]),
+                np.array([c[1] for c in self._closed_form if c is not None], dtype=np.int64),
+            )
         self._plan: StridePlan | None = None
+        self._stride: tuple[np.ndarray, ...] = ()
 
     def schedule(self, plan: StridePlan, n_steps: int, events: list[Event]) -> dict[int, list[int]]:
         """Prepare a stride: when each swinging limb's feedback runs, and its planned pose.
@@ -115,30 +125,54 @@ class SwingFeedback:
         """
         steps = np.arange(0, n_steps, SWING_FEEDBACK_FINE)
         window = {(e.kind, e.limb): e.step for e in events}
-        self._samples = {}
         self._plan = plan
+        n_limbs, n_samples = len(self.limb_names), len(steps)
+        times, stages = np.zeros((n_limbs, n_samples)), np.zeros((n_limbs, n_samples), np.int64)
+        positions, rotations = (
+            np.zeros((n_limbs, n_samples, 3)),
+            np.zeros((n_limbs, n_samples, 3, 3)),
+        )
+        windows, due = np.zeros((n_limbs, 2)), np.zeros((n_samples, n_limbs), dtype=bool)
+        self._samples = {}
         calls: dict[int, list[int]] = {}
         for k, name in enumerate(self.limb_names):
             swing = plan.swings.get(name)
             if swing is None or (GripperEvent.RELEASE, k) not in window:
                 continue
-            local_t = steps * self.dt - plan.schedule.swing_window(name)[0]
-            stages = swing.stage_at(local_t)
-            sample = swing.sample(local_t)
-            self._samples[k] = (
-                np.ascontiguousarray(local_t, dtype=float),
-                np.ascontiguousarray(stages, dtype=np.int64),
-                np.ascontiguousarray(sample.positions, dtype=float),
-                np.ascontiguousarray(sample.rotations, dtype=float),
-                np.array([swing.stage_times[4], swing.stage_times[5]], dtype=float),
-            )
+            times[k] = steps * self.dt - plan.schedule.swing_window(name)[0]
+            stages[k] = swing.stage_at(times[k])
+            sample = swing.sample(times[k])
+            positions[k], rotations[k] = sample.positions, sample.rotations
+            windows[k] = swing.stage_times[4], swing.stage_times[5]
+            self._samples[k] = (times[k], stages[k], positions[k], rotations[k], windows[k])
             in_swing = (steps >= window[(GripperEvent.RELEASE, k)]) & (
                 steps < window[(GripperEvent.GRASP_DONE, k)]
             )
-            due = in_swing & ((stages >= APPROACH) | (steps % SWING_FEEDBACK_EVERY == 0))
-            for step in steps[due]:
+            due[:, k] = in_swing & ((stages[k] >= APPROACH) | (steps % SWING_FEEDBACK_EVERY == 0))
+            for step in steps[due[:, k]]:
                 calls.setdefault(int(step), []).append(k)
+        self._stride = (due, times, stages, positions, rotations, windows)
         return calls
+
+    def loop_inputs(
+        self, base_position: np.ndarray, base_rotation: np.ndarray, touch_adr: np.ndarray
+    ) -> tuple[Any, ...] | None:
+        """What the compiled 1 kHz loop needs to run this stride's feedback itself (see
+        :func:`~microgait.execution._jit_loop.step_loop`), reading the base pose from the
+        live views ``base_position`` (3,) and ``base_rotation`` (9,) and the touch flags
+        from the sensors at ``touch_adr``; None where a limb's IK is not the closed form
+        (its feedback solves in Python, at the loop's hand-backs)."""
+        if self._kernel_ik is None:
+            return None
+        return (
+            SWING_FEEDBACK_FINE,
+            *self._stride,
+            self._col0,
+            *self._kernel_ik,
+            np.asarray(touch_adr, dtype=np.int64),
+            base_position,
+            base_rotation,
+        )
 
     def update(
         self,

@@ -82,6 +82,27 @@ def idle_quiet() -> tuple:
     )
 
 
+def idle_feedback() -> tuple:
+    """A tuple of the loop's ``feedback`` types with nothing due (the trial runs the swing
+    feedback in Python, or there is none)."""
+    f64, i64 = np.zeros(3), np.zeros(1, dtype=np.int64)
+    return (
+        1,
+        np.zeros((0, 1), dtype=bool),
+        np.zeros((1, 1)),
+        np.zeros((1, 1), dtype=np.int64),
+        np.zeros((1, 1, 3)),
+        np.zeros((1, 1, 3, 3)),
+        np.zeros((1, 2)),
+        i64,
+        np.zeros((1, 1)),
+        np.zeros((1, 3), dtype=np.int64),
+        i64,
+        f64,
+        np.zeros(9),
+    )
+
+
 def _build() -> Any:
     """The compiled loop (numba caches its machine code on disk for later processes) and
     the addresses of the MuJoCo functions it calls."""
@@ -117,6 +138,7 @@ def _warm(fn: Any) -> None:
         (1.0, 1.0, v, v, v, v, v, v, v, 0, 0),
         (np.zeros(4, dtype=np.intc), np.zeros(1, dtype=np.int64), v, v, v),
         idle_quiet(),
+        idle_feedback(),
     )
 
 
@@ -196,6 +218,7 @@ class StepLoop:
         self._owners = (model, data, controller, law)  # the raw addresses' owners stay alive
         self._no_ctrl = np.zeros((0, model.nu))
         self._idle = idle_quiet()
+        self._no_feedback = idle_feedback()
 
     def run(
         self,
@@ -216,6 +239,9 @@ class StepLoop:
         )
         return step
 
+    #: the compiled loop can run the swing feedback itself (``feedback`` of :meth:`run_watched`)
+    runs_feedback = True
+
     def run_watched(
         self,
         s0: int,
@@ -229,12 +255,15 @@ class StepLoop:
         q_buf: np.ndarray,
         ctrl_rec: np.ndarray | None,
         quiet: tuple,
+        feedback: tuple | None = None,
     ) -> tuple[int, int]:
         """Steps ``s0 .. s1-1``, settling the quiet monitoring chunks on the way
-        (:mod:`microgait.execution.quiet_chunks`); returns ``(step, status)``: ``(s1,
-        0)``, ``(s, 1)`` for a step whose state went bad, ``(b, 2)`` for a chunk end the
-        trial's monitors must look at; every other chunk end up to ``step`` was proven
-        quiet."""
+        (:mod:`microgait.execution.quiet_chunks`) and running the swing feedback due on
+        the way where ``feedback`` is given
+        (:meth:`~microgait.execution.feedback.SwingFeedback.loop_inputs`); returns
+        ``(step, status)``: ``(s1, 0)``, ``(s, 1)`` for a step whose state went bad,
+        ``(b, 2)`` for a chunk end the trial's monitors must look at; every other chunk
+        end up to ``step`` was proven quiet."""
         step, status = self._fn(
             s0,
             s1,
@@ -244,6 +273,7 @@ class StepLoop:
             self._law,
             self._watch,
             quiet,
+            self._no_feedback if feedback is None else feedback,
         )
         return int(step), int(status)
 
@@ -255,6 +285,9 @@ class PythonStepLoop:
     ``mj_step1``, the controller's law, ``mj_step2``, MuJoCo's bad-state counters, the rows
     of the stride's buffers.
     """
+
+    #: the swing feedback runs in the trial, between calls
+    runs_feedback = False
 
     def __init__(
         self,
@@ -321,10 +354,14 @@ class PythonStepLoop:
         q_buf: np.ndarray,
         ctrl_rec: np.ndarray | None,
         quiet: tuple,
+        feedback: tuple | None = None,
     ) -> tuple[int, int]:
         """As :meth:`StepLoop.run_watched`, proving no chunk quiet: it stops at the first
         chunk end up to ``s1`` with status 2 (the reference the fast path is tested
-        against)."""
+        against). It runs no swing feedback (``feedback`` must be None: the trial runs
+        it between calls)."""
+        if feedback is not None:
+            raise ValueError("the Python loop runs no swing feedback; the trial does")
         chunk = int(quiet[0][_quiet_layout.F_CHUNK])
         end = min(s1, (s0 // chunk + 1) * chunk)
         reached = self.run(

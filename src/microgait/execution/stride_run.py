@@ -42,7 +42,15 @@ def execute_stride(runner: TrialRunner, plan: StridePlan, stance: StanceState) -
     q_des, qd_des, qdd_des = joint_splines(runner, plan, n_steps)
     events = stride_events(plan, runner.limb_names, runner.dt, n_steps)
     feedback_calls = runner.feedback.schedule(plan, n_steps, events)
-    feedback_steps = sorted(feedback_calls)
+    # the compiled loop runs the feedback itself where it reads the true base pose (no
+    # estimate error) and every limb has the closed-form IK; else it runs here
+    in_loop = None
+    if runner.loop.runs_feedback and runner.disturbance is None:
+        idx = runner.index
+        in_loop = runner.feedback.loop_inputs(
+            runner.data.xpos[idx.base_body], runner.data.xmat[idx.base_body], idx.touch_adr
+        )
+    feedback_steps = sorted(feedback_calls) if in_loop is None else []
     fb = 0
     next_feedback = feedback_steps[0] if feedback_steps else n_steps
     contacts = dict(stance.contacts)
@@ -100,6 +108,7 @@ def execute_stride(runner: TrialRunner, plan: StridePlan, stance: StanceState) -
                 q_buf,
                 ctrl_rec,
                 quiet.before_run(runner.steps - rec.written, runner.grasp_monitor),
+                in_loop,
             )
             if ctrl_log is not None and ctrl_rec is not None:
                 ctrl_log.extend(ctrl_rec[s:reached].copy())
