@@ -8,6 +8,7 @@ import pytest
 
 from microgait.kinematics.ik import LimbIK
 from microgait.kinematics.ik_kernels import branch_cost, wrap_two_pi
+from microgait.planning.collision import SelfCollisionChecker, _sphere_bound, segment_distances
 from microgait.robots import BUILTIN_ROBOTS, load_robot
 
 TWO_PI = 2.0 * np.pi
@@ -172,3 +173,55 @@ def test_branches_equal_the_numpy_reference(name: str) -> None:
         want, want_reach = _reference_branches(ik, P, R)
         assert np.array_equal(got_reach, want_reach) and not got_reach.all()
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-11)
+
+
+def _stance_angles(robot, rng: np.random.Generator, n: int, scale: float) -> np.ndarray:
+    """(n, n_limbs, 6) random configurations around the home posture (a smooth walk
+    with some jumps), close enough at ``scale`` ~ 1 for limbs to touch."""
+    home = np.array([LimbIK(limb).solve(*_home_pose(limb)).q for limb in robot.limbs])
+    walk = np.cumsum(rng.normal(scale=0.05 * scale, size=(n, *home.shape)), axis=0)
+    walk[rng.integers(0, n, n // 10)] += rng.normal(scale=scale, size=(n // 10, *home.shape))
+    return home + walk
+
+
+def _home_pose(limb):
+    hip = np.array(limb.mount_position_m)
+    contact = np.array([0.45 * np.sign(hip[0]), 0.9 * np.sign(hip[1]), -0.765])
+    x = contact - hip
+    x[2] = 0.0
+    x /= np.linalg.norm(x)
+    return contact, np.column_stack([x, np.cross([0.0, 0.0, 1.0], x), [0.0, 0.0, 1.0]])
+
+
+@pytest.mark.parametrize("name", BUILTIN_ROBOTS)
+@pytest.mark.parametrize("scale", [0.2, 1.0, 3.0])
+def test_pruned_check_equals_the_every_pair_minimum_bitwise(name: str, scale: float) -> None:
+    """The report of the pruned pass against the argmin of every clearance (row-major,
+    first on a tie): the least clearance, its sample and pair, and every sample's
+    minimum, bitwise; the motions collide and do not."""
+    robot = load_robot(name)
+    checker = SelfCollisionChecker(robot)
+    rng = np.random.default_rng(94)
+    q = _stance_angles(robot, rng, 200, scale)
+    full = checker.clearances(q)
+    report = checker.check(q)
+    flat = int(np.argmin(full))
+    sample, pair = divmod(flat, full.shape[1])
+    assert report.min_clearance_m == full[sample, pair]
+    assert (report.worst_sample, report.worst_pair) == (sample, checker.pair_names[pair])
+    assert _bits(report.sample_clearance_m) == _bits(full.min(axis=1))
+    for i in range(0, 200, 13):  # single samples: no hint from a previous sample
+        one = checker.check(q[i])
+        assert one.min_clearance_m == full[i].min()
+        assert one.worst_pair == checker.pair_names[int(np.argmin(full[i]))]
+
+
+def test_sphere_bound_is_below_the_segment_distance() -> None:
+    rng = np.random.default_rng(95)
+    x = rng.normal(size=(4000, 4, 3)) * rng.uniform(0.01, 1.0, (4000, 1, 1))
+    x[::5, 1] = x[::5, 0]  # zero-length segments (balls)
+    x[1::2, 2:] += rng.normal(scale=2.0, size=(2000, 1, 3))  # half of them apart
+    exact = segment_distances(x[:, 0], x[:, 1], x[:, 2], x[:, 3])
+    bound = np.array([_sphere_bound(row, 0, 1, 2, 3) for row in x])
+    assert np.all(bound <= exact + 1e-15)
+    assert np.mean(bound > 0.5 * exact) > 0.3  # not vacuous

@@ -69,7 +69,7 @@ def branch_cost(
         angle, inside = fit_angle(branch[j], ref[j], lo[j], hi[j])
         if not inside:
             return np.inf
-        d = angle - ref[j]
+        d = float(angle - ref[j])
         total += d * d
         if total >= bound:
             return total

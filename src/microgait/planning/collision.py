@@ -179,16 +179,25 @@ class SelfCollisionChecker:
         Raises:
             ValueError: wrong shape or non-finite angles.
         """
+        return self._kernel(limb_joint_angles, True)[0]
+
+    def _kernel(
+        self, limb_joint_angles: np.ndarray, every_pair: bool
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:func:`_clearance_kernel` of the shapes :meth:`clearances` takes."""
         q = np.asarray(limb_joint_angles, dtype=float)
         if q.ndim == 1 or (q.ndim == 2 and q.shape[1] != self.robot.n_joints):
             q = q[None]
         if not np.all(np.isfinite(q)):
             raise ValueError("joint angles must be finite")
         points = self._fk(q)  # (n, L, P, 3)
-        n = points.shape[0]
-        points = np.ascontiguousarray(points.reshape(n, -1, 3))
         return _clearance_kernel(
-            points, self._kernel_pairs, self._kernel_from, self._half, self._pair_radii
+            np.ascontiguousarray(points.reshape(points.shape[0], -1, 3)),
+            self._kernel_pairs,
+            self._kernel_from,
+            self._half,
+            self._pair_radii,
+            every_pair,
         )
 
     def check(self, limb_joint_angles: np.ndarray) -> CollisionReport:
@@ -204,20 +213,38 @@ class SelfCollisionChecker:
         Raises:
             ValueError: wrong shape, non-finite angles or no samples.
         """
-        clearance = self.clearances(limb_joint_angles)
-        if clearance.shape[0] == 0:
+        _, least, worst_pair = self._kernel(limb_joint_angles, False)
+        if least.shape[0] == 0:
             raise ValueError("no samples to check")
-        flat = int(np.argmin(clearance))
-        sample, pair = divmod(flat, clearance.shape[1])
-        worst = float(clearance[sample, pair])
+        sample = int(np.argmin(least))
+        worst = float(least[sample])
         return CollisionReport(
             ok=bool(worst >= self.margin_m),
             min_clearance_m=worst,
             worst_sample=sample,
-            worst_pair=self.pair_names[pair],
-            sample_clearance_m=clearance.min(axis=1),
+            worst_pair=self.pair_names[int(worst_pair[sample])],
+            sample_clearance_m=least,
             margin_m=self.margin_m,
         )
+
+
+#: Slack [m] of the bounding-sphere test of :func:`_clearance_kernel`: far above the rounding
+#: of the bound and of the exact distances (~1e-15 m on metre-sized coordinates).
+_BOUND_SLACK_M = 1e-9
+
+
+@numba.njit(cache=True, nogil=True)
+def _sphere_bound(x: np.ndarray, i: int, j: int, a: int, b: int) -> float:
+    """A lower bound [m] of the distance of the segments [x_i, x_j] and [x_a, x_b]: each
+    lies in the ball about its midpoint whose radius is its half length, so the
+    distance of the midpoints minus both half lengths bounds it from below."""
+    centre_sq, length_ij_sq, length_ab_sq = 0.0, 0.0, 0.0
+    for c in range(3):
+        gap = 0.5 * (x[i, c] + x[j, c] - x[a, c] - x[b, c])
+        centre_sq += gap * gap
+        length_ij_sq += (x[j, c] - x[i, c]) * (x[j, c] - x[i, c])
+        length_ab_sq += (x[b, c] - x[a, c]) * (x[b, c] - x[a, c])
+    return math.sqrt(centre_sq) - 0.5 * (math.sqrt(length_ij_sq) + math.sqrt(length_ab_sq))
 
 
 @numba.njit(cache=True, nogil=True)
@@ -227,24 +254,44 @@ def _clearance_kernel(
     base_from: np.ndarray,
     half: np.ndarray,
     radii: np.ndarray,
-) -> np.ndarray:
-    """Clearances (n, n_pairs) [m] from chain points (n, L * P, 3), compiled.
+    every_pair: bool,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Clearances [m] from chain points (n, L * P, 3), compiled.
 
     Pair kinds: 0 segment-segment (four point indices), 1 segment-ball (segment, ball),
     2 ball-ball, 3 segment-base (its part from ``base_from`` of the way on), 4 ball-base.
+
+    Returns:
+        Every clearance (n, n_pairs) when ``every_pair`` (else an empty (0, n_pairs)),
+        and per sample the least clearance (n,) and its pair (n,) (the first column on
+        a tie). Without ``every_pair`` the pair worst at the previous sample is
+        evaluated first, and a segment-segment pair whose :func:`_sphere_bound` minus
+        its radii exceeds the least clearance so far by ``_BOUND_SLACK_M`` is skipped:
+        it lies strictly above the sample's minimum, so the minimum and its first pair
+        are those of the whole row, bitwise.
     """
     n, n_pairs = points.shape[0], pairs.shape[0]
-    out = np.empty((n, n_pairs))
-    d = np.empty(3)
+    out = np.empty((n if every_pair else 0, n_pairs))
+    least = np.full(n, np.inf)
+    worst = np.zeros(n, dtype=np.int64)
+    hint = 0
     for s in range(n):
         x = points[s]
-        for k in range(n_pairs):
+        best, best_k = np.inf, n_pairs
+        for t in range(n_pairs + 1):  # the hint first, then every other pair in order
+            k = hint if t == 0 else t - 1
+            if t > 0 and k == hint:
+                continue
             kind, i, j, a, b = pairs[k, 0], pairs[k, 1], pairs[k, 2], pairs[k, 3], pairs[k, 4]
             if kind == 0:
+                if (
+                    not every_pair
+                    and _sphere_bound(x, i, j, a, b) - radii[k] > best + _BOUND_SLACK_M
+                ):
+                    continue
                 sq = segment_segment_sq(x[i], x[j], x[a], x[b])
             elif kind == 1:
-                for c in range(3):
-                    d[c] = x[j, c] - x[i, c]
+                d = (x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2])
                 sq = point_segment_sq(x[a], x[i], d, d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
             elif kind == 2:
                 sq = 0.0
@@ -252,9 +299,20 @@ def _clearance_kernel(
                     gap = x[i, c] - x[j, c]
                     sq += gap * gap
             elif kind == 3:
-                start = x[i] + base_from[k] * (x[j] - x[i])
+                f = base_from[k]
+                start = (
+                    x[i, 0] + f * (x[j, 0] - x[i, 0]),
+                    x[i, 1] + f * (x[j, 1] - x[i, 1]),
+                    x[i, 2] + f * (x[j, 2] - x[i, 2]),
+                )
                 sq = segment_box_sq(start, x[j], half)
             else:
                 sq = point_box_sq(x[i], half)
-            out[s, k] = math.sqrt(sq) - radii[k]
-    return out
+            value = math.sqrt(sq) - radii[k]
+            if every_pair:
+                out[s, k] = value
+            if value < best or (value == best and k < best_k):
+                best, best_k = value, k
+        if n_pairs:
+            least[s], worst[s], hint = best, best_k, best_k
+    return out, least, worst

@@ -69,7 +69,7 @@ def segment_segment_sq(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.nd
 
 
 @_kernel
-def point_box_sq(x: np.ndarray, half: np.ndarray) -> float:
+def point_box_sq(x: Vector, half: np.ndarray) -> float:
     """Squared distance of the point ``x`` to the box of half extents ``half`` (centred at
     the origin, 0 inside)."""
     total = 0.0
@@ -80,7 +80,7 @@ def point_box_sq(x: np.ndarray, half: np.ndarray) -> float:
 
 
 @_kernel
-def _box_slope(p0: np.ndarray, d: np.ndarray, half: np.ndarray, u: float) -> float:
+def _box_slope(p0: Vector, d: Vector, half: np.ndarray, u: float) -> float:
     """``g'(u) / 2`` of :func:`segment_box_sq`."""
     total = 0.0
     for i in range(3):
@@ -90,19 +90,29 @@ def _box_slope(p0: np.ndarray, d: np.ndarray, half: np.ndarray, u: float) -> flo
 
 
 @_kernel
-def segment_box_sq(p0: np.ndarray, p1: np.ndarray, half: np.ndarray) -> float:
-    """Squared distance of the segment [p0, p1] to the box (see segment_box_distance)."""
-    d = np.empty(3)
-    for i in range(3):
-        d[i] = p1[i] - p0[i]
-    knots = np.empty(8)
-    knots[0], knots[1] = 0.0, 1.0
-    for i in range(3):
-        inv_d = 1.0 / d[i]
-        for k, face in enumerate((half[i], -half[i])):
-            raw = (face - p0[i]) * inv_d
-            # NaN (0/0: a coordinate that never moves) gives 0, as fmax/fmin drop it
-            knots[2 + 2 * i + k] = 0.0 if raw != raw else min(max(raw, 0.0), 1.0)
+def _box_knot(face: float, start: float, inv_d: float) -> float:
+    """Where a coordinate from ``start`` at rate ``1 / inv_d`` crosses ``face``, in [0, 1];
+    NaN (0/0: a coordinate that never moves) gives 0, as fmax/fmin drop it."""
+    raw = (face - start) * inv_d
+    return 0.0 if raw != raw else min(max(raw, 0.0), 1.0)
+
+
+@_kernel
+def segment_box_sq(p0: Vector, p1: np.ndarray, half: np.ndarray) -> float:
+    """Squared distance of the segment [p0, p1] to the box (see segment_box_distance).
+    Scalars and tuples only: no array is allocated per call."""
+    d = (p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2])
+    inv = (1.0 / d[0], 1.0 / d[1], 1.0 / d[2])
+    knots = (
+        0.0,
+        1.0,
+        _box_knot(half[0], p0[0], inv[0]),
+        _box_knot(-half[0], p0[0], inv[0]),
+        _box_knot(half[1], p0[1], inv[1]),
+        _box_knot(-half[1], p0[1], inv[1]),
+        _box_knot(half[2], p0[2], inv[2]),
+        _box_knot(-half[2], p0[2], inv[2]),
+    )
     # g' is continuous, non-decreasing and linear between consecutive knots: the
     # minimizer lies between the last knot with g' <= 0 and the first with g' > 0.
     lo, hi = 0.0, 1.0
@@ -114,10 +124,7 @@ def segment_box_sq(p0: np.ndarray, p1: np.ndarray, half: np.ndarray) -> float:
     g_lo, g_hi = _box_slope(p0, d, half, lo), _box_slope(p0, d, half, hi)
     step = -g_lo / max(g_hi - g_lo, _TINY)
     u = min(max(lo + step * (hi - lo), lo), hi)
-    x = np.empty(3)
-    for i in range(3):
-        x[i] = p0[i] + u * d[i]
-    return point_box_sq(x, half)
+    return point_box_sq((p0[0] + u * d[0], p0[1] + u * d[1], p0[2] + u * d[2]), half)
 
 
 @_kernel
