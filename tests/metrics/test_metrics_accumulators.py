@@ -297,3 +297,23 @@ def test_add_block_then_add_step_continue_the_same_window():
             mixed.add_step(v[k], L[k], tau[k], omega[k], row_swing)
     for key in ("wb_force_rms", "wb_force_peak", "wb_torque_rms", "swing_force_rms"):
         assert mixed.result(None)[key] == pytest.approx(reference.result(None)[key], rel=1e-12)
+
+
+def test_compiled_magnitudes_are_numpys_norms_to_the_bit():
+    from microgait.metrics.accumulators import _magnitudes
+
+    rng = np.random.default_rng(5)
+    rows = rng.normal(size=(3000, 6)) * 10 ** rng.uniform(-6, 6, size=(3000, 1))
+    rows[::9] = np.nan  # no limb in swing
+    rows[4, 1], rows[5, 4] = np.inf, -np.inf
+    force, torque = np.empty(len(rows)), np.empty(len(rows))
+    _magnitudes(rows, True, force, torque)
+    clean = np.nan_to_num(rows, nan=0.0)
+    with np.errstate(over="ignore"):
+        assert np.array_equal(force, np.linalg.norm(clean[:, :3], axis=1))
+        assert np.array_equal(torque, np.linalg.norm(clean[:, 3:], axis=1))
+    finite = rows[np.isfinite(rows).all(axis=1)]
+    force, torque = np.empty(len(finite)), np.empty(len(finite))
+    _magnitudes(finite, False, force, torque)
+    assert np.array_equal(force, np.linalg.norm(finite[:, :3], axis=1))
+    assert np.array_equal(torque, np.linalg.norm(finite[:, 3:], axis=1))

@@ -10,13 +10,61 @@ the longest stride.
 from __future__ import annotations
 
 import mujoco
+import numba
 import numpy as np
 
-from microgait.kinematics.rotation import axis_rotations
+from microgait.kinematics.dls_kernels import rodrigues_into
 from microgait.metrics import MetricAccumulator
 from microgait.metrics.accumulators import WB_FILTER_WINDOW_S
 from microgait.robots.mjcf import RobotIndex
 from microgait.robots.spec import AXIS_VECTORS, RobotSpec
+
+
+@numba.njit(cache=True, nogil=True)
+def _swing_wrench_rows(
+    free: np.ndarray,
+    touch: np.ndarray,
+    q: np.ndarray,
+    sens: np.ndarray,
+    first_joint: np.ndarray,
+    mounts: np.ndarray,
+    axis1: np.ndarray,
+    hips: np.ndarray,
+    force_adr: np.ndarray,
+    torque_adr: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """Per row, the summed wrench of the limbs in free swing (free and not touching) on
+    the base (base frame, torque about the base origin) into ``out`` (n, 6); NaN rows
+    where none is. A limb's hip frame in the base frame is its mount rotation times the
+    rotation of its first joint (the sensor site sits on that joint's body)."""
+    n_limbs = free.shape[1]
+    R1, R, f = np.empty((3, 3)), np.empty((3, 3)), np.empty(3)
+    for r in range(free.shape[0]):
+        swinging = False
+        for k in range(n_limbs):
+            if not (free[r, k] and touch[r, k] <= 0.0):
+                continue
+            if not swinging:
+                out[r, :] = 0.0
+                swinging = True
+            rodrigues_into(axis1[k], q[r, first_joint[k]], R1)
+            M = mounts[k]
+            for a in range(3):
+                for b in range(3):
+                    R[a, b] = M[a, 0] * R1[0, b] + M[a, 1] * R1[1, b] + M[a, 2] * R1[2, b]
+            fa, ta = force_adr[k], torque_adr[k]
+            for a in range(3):
+                f[a] = R[a, 0] * sens[r, fa] + R[a, 1] * sens[r, fa + 1] + R[a, 2] * sens[r, fa + 2]
+                t = R[a, 0] * sens[r, ta] + R[a, 1] * sens[r, ta + 1] + R[a, 2] * sens[r, ta + 2]
+                out[r, 3 + a] += t
+                out[r, a] += f[a]
+            h = hips[k]
+            out[r, 3] += h[1] * f[2] - h[2] * f[1]
+            out[r, 4] += h[2] * f[0] - h[0] * f[2]
+            out[r, 5] += h[0] * f[1] - h[1] * f[0]
+        if not swinging:
+            out[r, :] = np.nan
 
 
 class StrideRecorder:
@@ -43,7 +91,10 @@ class StrideRecorder:
         self.first_joint = [cols.start for cols in robot.joint_slices()]
         self.hips = np.array([l.mount_position_m for l in robot.limbs])
         self.mounts = np.array([l.rotation_limb_to_base() for l in robot.limbs])
-        self.axis1 = np.array([AXIS_VECTORS[l.joints[0].axis] for l in robot.limbs])
+        self.axis1 = np.array([AXIS_VECTORS[l.joints[0].axis] for l in robot.limbs], dtype=float)
+        self._first_joint = np.array(self.first_joint, dtype=np.int64)
+        self._force_adr = np.array(index.hip_force_adr, dtype=np.int64)
+        self._torque_adr = np.array(index.hip_torque_adr, dtype=np.int64)
         self._history = np.zeros((0, 6))  # momenta of the last steps of earlier strides
         self.capacity = 0
         #: steps of this stride handed to the trial's step count / to the monitors
@@ -121,30 +172,20 @@ class StrideRecorder:
     def swing_wrench(self, lo: int, hi: int) -> np.ndarray:
         """(n, 6) wrench from the limbs in free swing to the base (base frame, torque about
         the base origin), NaN rows where no limb swings freely."""
-        idx = self.index
-        free = self.free[lo:hi] & (self.touch(lo, hi) <= 0.0)
-        out = np.full((hi - lo, 6), np.nan)
-        rows = free.any(axis=1)
-        if not rows.any():
-            return out
-        out[rows] = 0.0
-        for k in np.flatnonzero(free.any(axis=0)):
-            m = free[:, k]
-            R = self.mounts[k] @ axis_rotations(
-                self.axis1[k], self.q[lo:hi][m, self.first_joint[k]]
-            )
-            f = np.einsum(
-                "nij,nj->ni",
-                R,
-                self.sens[lo:hi][m, idx.hip_force_adr[k] : idx.hip_force_adr[k] + 3],
-            )
-            t = np.einsum(
-                "nij,nj->ni",
-                R,
-                self.sens[lo:hi][m, idx.hip_torque_adr[k] : idx.hip_torque_adr[k] + 3],
-            )
-            out[m, :3] += f
-            out[m, 3:] += t + np.cross(self.hips[k], f)
+        out = np.empty((hi - lo, 6))
+        _swing_wrench_rows(
+            self.free[lo:hi],
+            self.touch(lo, hi),
+            self.q[lo:hi],
+            self.sens[lo:hi],
+            self._first_joint,
+            self.mounts,
+            self.axis1,
+            self.hips,
+            self._force_adr,
+            self._torque_adr,
+            out,
+        )
         return out
 
     def flush(self, metrics: MetricAccumulator) -> None:

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 
 #: Moving-average window of the whole-body wrench [s] (methods.tex).
@@ -68,6 +69,43 @@ class MovingDifference:
         self.head = (self.head + 1) % n
         self.count += 1
         return out
+
+
+_BIG = float(np.finfo(float).max)
+
+
+@numba.njit(cache=True, nogil=True)
+def _norm3(x0: float, x1: float, x2: float) -> float:
+    """``np.linalg.norm`` of a 3-vector, its operations in its order (bitwise equal)."""
+    return math.sqrt((x0 * x0 + x1 * x1) + x2 * x2)
+
+
+@numba.njit(cache=True, nogil=True)
+def _finite(x: float) -> float:
+    """``np.nan_to_num(x, nan=0.0)``: NaN to 0, infinities to the largest floats."""
+    if math.isnan(x):
+        return 0.0
+    if x == math.inf:
+        return _BIG
+    if x == -math.inf:
+        return -_BIG
+    return x
+
+
+@numba.njit(cache=True, nogil=True)
+def _magnitudes(rows: np.ndarray, nan_as_zero: bool, force: np.ndarray, torque: np.ndarray) -> None:
+    """The force (columns 0-2) and torque (3-5) magnitudes of wrench ``rows`` (n, 6), as
+    ``np.linalg.norm(rows[:, :3], axis=1)`` computes them (after ``np.nan_to_num`` where
+    ``nan_as_zero``)."""
+    for r in range(rows.shape[0]):
+        w = rows[r]
+        if nan_as_zero:
+            a, b, c = _finite(w[0]), _finite(w[1]), _finite(w[2])
+            d, e, f = _finite(w[3]), _finite(w[4]), _finite(w[5])
+        else:
+            a, b, c, d, e, f = w[0], w[1], w[2], w[3], w[4], w[5]
+        force[r] = _norm3(a, b, c)
+        torque[r] = _norm3(d, e, f)
 
 
 class _MagnitudeStats:
@@ -121,6 +159,7 @@ class MetricAccumulator:
         self.score_time = 0.0
         self.last_wb_wrench = np.zeros(6)
         self._momenta = np.zeros(6)
+        self._power: np.ndarray | None = None
 
     def add_step(
         self,
@@ -190,19 +229,30 @@ class MetricAccumulator:
         if first < len(series):
             wrench = (series[first:] - series[first - W : len(series) - W]) / md.window_s
             self.last_wb_wrench = wrench[-1].copy()
-            self.wb_force.add_many(np.linalg.norm(wrench[:, :3], axis=1))
-            self.wb_torque.add_many(np.linalg.norm(wrench[:, 3:], axis=1))
+            force, torque = np.empty(len(wrench)), np.empty(len(wrench))
+            _magnitudes(wrench, False, force, torque)
+            self.wb_force.add_many(force)
+            self.wb_torque.add_many(torque)
         for row in momenta[-W:]:
             md.buffer[md.head] = row
             md.head = (md.head + 1) % W
         md.count += n
-        swing = np.nan_to_num(swing_wrench, nan=0.0)
-        self.swing_force.add_many(np.linalg.norm(swing[:, :3], axis=1))
-        self.swing_torque.add_many(np.linalg.norm(swing[:, 3:], axis=1))
-        self.work += float(np.abs(joint_torque * joint_velocity).sum()) * self.dt
+        force, torque = np.empty(n), np.empty(n)
+        _magnitudes(np.ascontiguousarray(swing_wrench, dtype=float), True, force, torque)
+        self.swing_force.add_many(force)
+        self.swing_torque.add_many(torque)
+        power = np.multiply(joint_torque, joint_velocity, out=self._scratch(joint_torque.shape))
+        self.work += float(np.abs(power, out=power).sum()) * self.dt
         self.torque_sq += float(np.einsum("ij,ij->", joint_torque, joint_torque))
         self.velocity_sq += float(np.einsum("ij,ij->", joint_velocity, joint_velocity))
         self.joint_samples += joint_torque.size
+
+    def _scratch(self, shape: tuple[int, ...]) -> np.ndarray:
+        """A reused (n, J) work array for the block's joint power (a fresh megabyte-sized
+        temporary per stride costs more in page faults than the arithmetic)."""
+        if self._power is None or self._power.shape[1:] != shape[1:] or len(self._power) < shape[0]:
+            self._power = np.empty(shape)
+        return self._power[: shape[0]]
 
     def add_configuration_score(self, score: float, duration_s: float) -> None:
         """A contact configuration that was in effect for ``duration_s``."""
