@@ -64,3 +64,25 @@ def test_write_blended_refuses_a_spline_of_other_columns() -> None:
     w = np.ones(10)
     with pytest.raises(ValueError, match="columns"):
         write_blended(spline, 0, DT, targets, 5, slice(0, 6), (w, w, w))
+
+
+def test_a_shared_fit_writes_each_limb_as_its_own_fit_would() -> None:
+    """The rebase fits the limbs of one horizon together: each limb's columns of the shared
+    spline give the targets its own spline gives, bit for bit."""
+    rng = np.random.default_rng(7)
+    n_steps, s, n_rows = 2500, 300, 1900
+    g = np.unique(np.concatenate([[s * DT], rng.uniform(s * DT, (s + n_rows - 1) * DT, 30)]))
+    g = np.append(g, (s + n_rows - 1) * DT)
+    y, v0, v1 = rng.normal(size=(len(g), 12)), rng.normal(size=12), rng.normal(size=12)
+    shared = CubicSpline(g, y, axis=0, bc_type=((1, v0), (1, v1)))
+    x = np.clip((np.arange(s, n_steps) * DT - s * DT) / 0.2, 0.0, 1.0)
+    weights = (1.0 - x**3, -3 * x**2, -6 * x)
+    start = tuple(rng.normal(size=(n_steps, 18)) for _ in range(3))
+    together, alone = (tuple(a.copy() for a in start) for _ in range(2))
+    for j, cols in enumerate((slice(0, 6), slice(12, 18))):
+        part = slice(6 * j, 6 * j + 6)
+        write_blended(shared, s, DT, together, n_rows, cols, weights, part)
+        own = CubicSpline(g, y[:, part], axis=0, bc_type=((1, v0[part]), (1, v1[part])))
+        write_blended(own, s, DT, alone, n_rows, cols, weights)
+    for a, b in zip(together, alone):
+        np.testing.assert_array_equal(a, b)

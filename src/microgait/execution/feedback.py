@@ -270,13 +270,16 @@ def rebase(
     wbd = -(30 * xb**2 - 60 * xb**3 + 30 * xb**4) / REGRASP_BLEND_S
     wbdd = -(60 * xb - 180 * xb**2 + 120 * xb**3) / REGRASP_BLEND_S**2
     columns = _joint_columns(iks, limb_names)
+    # limbs that swing later keep their plan from their swing on: the offset fades out
+    # by their swing start; the others follow it to the stride end. Limbs with the same
+    # horizon share its base path and one spline fit (scipy fits columns independently:
+    # the same bits as one fit per limb)
+    groups: dict[float, list[int]] = {}
     for k, name in enumerate(limb_names):
-        if not stance[k]:
-            continue
-        swing_start = plan.schedule.swing_window(name)[0]
-        # limbs that swing later keep their plan from their swing on: the offset
-        # fades out by their swing start; the others follow it to the stride end
-        horizon = swing_start if swing_start > grid[0] else grid[-1]
+        if stance[k]:
+            swing_start = plan.schedule.swing_window(name)[0]
+            groups.setdefault(swing_start if swing_start > grid[0] else grid[-1], []).append(k)
+    for horizon, limbs in groups.items():
         n_h = int(np.searchsorted(t, horizon, side="right"))
         if n_h < 2:
             continue
@@ -290,18 +293,44 @@ def rebase(
         planned_g = plan.base.sample(g)
         p_b = planned_g.positions + w[:, None] * p_err
         R_b = Rotation.from_rotvec(w[:, None] * rot_err).as_matrix() @ planned_g.rotations
-        contact = contacts[name]
-        cols = columns[k]
-        P = np.einsum("nji,nj->ni", R_b, contact.position - p_b)
-        R = np.einsum("nji,jk->nik", R_b, contact.rotation)
-        q_grid, ok, _ = iks[name].solve_many(P, R, q_des[s, cols])
-        if not ok.all():
-            continue
         last = s + n_h - 1
-        end_velocity = np.zeros(cols.stop - cols.start)
-        if horizon < grid[-1]:  # join the plan at the swing start: same target and speed
-            q_grid[-1] = q_des[last, cols]
-            end_velocity = qd_des[last, cols]
+        solved = []  # (columns, knots' targets, start and end joint speeds)
+        for k in limbs:
+            name, cols = limb_names[k], columns[k]
+            contact = contacts[name]
+            P = np.einsum("nji,nj->ni", R_b, contact.position - p_b)
+            R = np.einsum("nji,jk->nik", R_b, contact.rotation)
+            q_grid, ok, _ = iks[name].solve_many(P, R, q_des[s, cols])
+            if not ok.all():
+                continue
+            end_velocity = np.zeros(cols.stop - cols.start)
+            if horizon < grid[-1]:  # join the plan at the swing start: same target and speed
+                q_grid[-1] = q_des[last, cols]
+                end_velocity = qd_des[last, cols]
+            solved.append((cols, q_grid, qd_des[s, cols].copy(), end_velocity))
+        if not solved:
+            continue
         # C1 at both ends: the re-grasp's planned joint speed, and the plan's (or rest)
-        spline = CubicSpline(g, q_grid, axis=0, bc_type=((1, qd_des[s, cols]), (1, end_velocity)))
-        write_blended(spline, s, dt, (q_des, qd_des, qdd_des), n_h, cols, (wb, wbd, wbdd))
+        spline = CubicSpline(
+            g,
+            np.hstack([q for _, q, _, _ in solved]),
+            axis=0,
+            bc_type=(
+                (1, np.concatenate([v0 for _, _, v0, _ in solved])),
+                (1, np.concatenate([v1 for _, _, _, v1 in solved])),
+            ),
+        )
+        first = 0
+        for cols, *_ in solved:
+            width = cols.stop - cols.start
+            write_blended(
+                spline,
+                s,
+                dt,
+                (q_des, qd_des, qdd_des),
+                n_h,
+                cols,
+                (wb, wbd, wbdd),
+                slice(first, first + width),
+            )
+            first += width

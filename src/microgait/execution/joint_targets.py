@@ -126,11 +126,15 @@ def write_blended(
     n_rows: int,
     cols: slice,
     weights: tuple[np.ndarray, np.ndarray, np.ndarray],
+    spline_cols: slice | None = None,
 ) -> None:
     """Rewrite rows ``first_step .. first_step + n_rows`` of ``targets`` (q, qd, qdd), in
-    columns ``cols``, with ``spline`` (of those columns, in absolute time) plus the first
-    row's old offset from it, faded by ``weights`` (w, dw/dt, d2w/dt2 per row)."""
+    columns ``cols``, with ``spline`` (its columns ``spline_cols``, default all, in
+    absolute time) plus the first row's old offset from it, faded by ``weights`` (w,
+    dw/dt, d2w/dt2 per row)."""
     x, c = _coefficients(spline)
+    if spline_cols is not None:
+        c = np.ascontiguousarray(c[:, :, spline_cols])
     if c.shape[2] != cols.stop - cols.start:
         raise ValueError(f"spline of {c.shape[2]} columns for columns {cols}")
     q, qd, qdd = targets
