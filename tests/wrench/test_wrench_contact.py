@@ -121,3 +121,16 @@ def test_support_points_attain_the_support(rng: np.random.Generator) -> None:
     normal_part = np.einsum("kni,ni->kn", cone_part, normals)
     assert np.all(normal_part > -1e-9)
     assert np.all(normal_part < model.max_push_force_n + 1e-9)
+
+
+def test_tangent_basis_second_tangent_is_n_cross_t1_to_the_bit():
+    rng = np.random.default_rng(21)
+    normals = rng.normal(size=(500, 3))
+    normals /= np.linalg.norm(normals, axis=1)[:, None]
+    normals[:5] = np.eye(3)[[0, 1, 2, 0, 1]] * [[1], [1], [1], [-1], [-1]]  # axis normals
+    basis = tangent_basis(normals)
+    assert np.array_equal(basis[:, 1], np.cross(normals, basis[:, 0]))
+    frames = np.concatenate([normals[:, None], basis], axis=1)
+    np.testing.assert_allclose(
+        frames @ frames.transpose(0, 2, 1), np.broadcast_to(np.eye(3), (500, 3, 3)), atol=1e-12
+    )

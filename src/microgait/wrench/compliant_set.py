@@ -37,6 +37,7 @@ mat-vec of ``35 n`` rows instead of the 5000 of the support table).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from functools import cached_property
@@ -48,7 +49,7 @@ from microgait.wrench.contact import FloatArray, tangent_basis
 from microgait.wrench.fast_margin import FastMarginTable
 from microgait.wrench.feasible_set import (
     DEFAULT_CHARACTERISTIC_LENGTH_M,
-    FeasibleWrenchSet,
+    StanceContacts,
     _as_vector,
 )
 
@@ -60,10 +61,17 @@ _ROW_TOLERANCE = 1e-12
 that combination of ``W``) and always hold: they are left out."""
 
 
+_I3, _I6 = np.eye(3), np.eye(6)
+_I3.flags.writeable = _I6.flags.writeable = False
+
+
+@functools.cache
 def _polygon() -> tuple[FloatArray, float]:
     """(POLYGON_SIDES, 2) facet normals of the inscribed polygon and its apothem (unit circle)."""
     angles = 2.0 * np.pi * np.arange(POLYGON_SIDES) / POLYGON_SIDES
-    return np.stack([np.cos(angles), np.sin(angles)], axis=1), math.cos(math.pi / POLYGON_SIDES)
+    ring = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    ring.flags.writeable = False
+    return ring, math.cos(math.pi / POLYGON_SIDES)
 
 
 def _nonnegative(field: str, value: float) -> None:
@@ -97,7 +105,11 @@ class GripperCapacity:
 
     def rows(self) -> tuple[FloatArray, FloatArray]:
         """The capacity as rows ``a . y <= b`` of the local load
-        ``y = (f_n, f_t1, f_t2, m_n, m_t1, m_t2)``: (R, 6) and (R,)."""
+        ``y = (f_n, f_t1, f_t2, m_n, m_t1, m_t2)``: (R, 6) and (R,) (read only: one pair
+        per capacity, built once)."""
+        return _capacity_rows(self)
+
+    def _build_rows(self) -> tuple[FloatArray, FloatArray]:
         ring, apothem = _polygon()
         zeros, flat = np.zeros((POLYGON_SIDES, 1)), np.zeros((POLYGON_SIDES, 2))
         mu, rho, fa = self.friction, self.torsion_arm_m, self.grasp_force_n
@@ -115,6 +127,13 @@ class GripperCapacity:
             ]
         )
         return a, b
+
+
+@functools.lru_cache(maxsize=64)
+def _capacity_rows(capacity: GripperCapacity) -> tuple[FloatArray, FloatArray]:
+    a, b = capacity._build_rows()
+    a.flags.writeable = b.flags.writeable = False
+    return a, b
 
 
 def required_capacity(loads: FloatArray, grasp_force_n: float) -> FloatArray:
@@ -197,9 +216,7 @@ class CompliantStanceSet:
         characteristic_length_m: float = DEFAULT_CHARACTERISTIC_LENGTH_M,
     ) -> None:
         # the same contacts as a point-contact set: validated (and normalized) the same way
-        points = FeasibleWrenchSet(
-            positions, normals, reference=reference, characteristic_length_m=characteristic_length_m
-        )
+        points = StanceContacts.of(positions, normals, reference, characteristic_length_m)
         self.positions, self.normals = points.positions, points.normals
         self.reference, self.offsets = points.reference, points.offsets
         self.characteristic_length_m = points.characteristic_length_m
@@ -225,14 +242,14 @@ class CompliantStanceSet:
         weights = np.zeros((6 * n, 6 * n))
         kappa, l2 = self.sharing.normal_stiffness_ratio, self.sharing.moment_stiffness_m2
         for i, ((x, y, z), normal) in enumerate(zip(self.offsets, self.normals, strict=True)):
-            force, moment = slice(6 * i, 6 * i + 3), slice(6 * i + 3, 6 * i + 6)
-            grasp[:3, force] = np.eye(3)
-            grasp[3:, force] = [[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]]
-            grasp[3:, moment] = np.eye(3)
-            weights[force, force] = np.eye(3) + (kappa - 1.0) * np.outer(normal, normal)
-            weights[moment, moment] = l2 * np.eye(3)
+            f, m = 6 * i, 6 * i + 3
+            for axis in range(3):
+                grasp[axis, f + axis] = grasp[3 + axis, m + axis] = 1.0
+                weights[m + axis, m + axis] = l2
+            grasp[3:, f : f + 3] = ((0.0, -z, y), (z, 0.0, -x), (-y, x, 0.0))
+            weights[f : f + 3, f : f + 3] = _I3 + (kappa - 1.0) * (normal[:, None] * normal)
         spread = weights @ grasp.T
-        return spread @ np.linalg.solve(grasp @ spread, np.eye(6))
+        return spread @ np.linalg.solve(grasp @ spread, _I6)
 
     @cached_property
     def _local_map(self) -> FloatArray:

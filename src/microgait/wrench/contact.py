@@ -169,8 +169,14 @@ def tangent_basis(normals: FloatArray, tangents: FloatArray | None = None) -> Fl
     if bad.size:
         raise ConfigError(f"tangents.{bad[0]}", "must not be parallel to the normal")
     t1 /= norms[:, None]
-    t2 = np.cross(normals, t1)
-    return np.stack([t1, t2], axis=1)
+    out = np.empty((len(normals), 2, 3))
+    out[:, 0] = t1
+    # t2 = n x t1, component by component as np.cross computes it (the same bits)
+    (n0, n1, n2), (a0, a1, a2) = normals.T, t1.T
+    out[:, 1, 0] = n1 * a2 - n2 * a1
+    out[:, 1, 1] = n2 * a0 - n0 * a2
+    out[:, 1, 2] = n0 * a1 - n1 * a0
+    return out
 
 
 def cone_vertices(

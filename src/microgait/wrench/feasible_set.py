@@ -19,6 +19,7 @@ characteristic length ``L`` (default 1 m), so a margin is in newtons.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
@@ -70,6 +71,45 @@ def _as_directions(directions: FloatArray, size: int) -> FloatArray:
     return array
 
 
+@dataclass(frozen=True)
+class StanceContacts:
+    """A stance's validated contacts: points, unit normals, the torque reference, the
+    points' offsets from it and the characteristic length (what every stance set checks
+    and keeps; :meth:`of` validates)."""
+
+    positions: FloatArray
+    normals: FloatArray
+    reference: FloatArray
+    offsets: FloatArray
+    characteristic_length_m: float
+
+    @classmethod
+    def of(
+        cls,
+        positions: FloatArray,
+        normals: FloatArray,
+        reference: FloatArray | None = None,
+        characteristic_length_m: float = DEFAULT_CHARACTERISTIC_LENGTH_M,
+    ) -> StanceContacts:
+        """Validate (n, 3) ``positions`` and ``normals`` (normalized here), the (3,)
+        ``reference`` (default the origin) and L > 0.
+
+        Raises:
+            ConfigError: bad shapes, non-finite values, zero normals, no contacts, L <= 0.
+        """
+        points = as_points(positions, "positions")
+        if points.shape[0] == 0:
+            raise ConfigError("positions", "at least one contact is required")
+        units = as_unit_vectors(normals, "normals")
+        if units.shape != points.shape:
+            raise ConfigError("normals", f"must have shape {points.shape}")
+        ref = np.zeros(3) if reference is None else _as_vector(reference, "reference", 3)
+        length = float(characteristic_length_m)
+        if not math.isfinite(length) or length <= 0.0:
+            raise ConfigError("characteristic_length_m", f"must be > 0, got {length}")
+        return cls(points, units, ref, points - ref, length)
+
+
 class FeasibleWrenchSet:
     """Feasible wrench set of point contacts with the model of :class:`ContactModel`.
 
@@ -96,18 +136,10 @@ class FeasibleWrenchSet:
         tangents: FloatArray | None = None,
     ) -> None:
         self.model = model if model is not None else ContactModel()
-        self.positions = as_points(positions, "positions")
-        if self.positions.shape[0] == 0:
-            raise ConfigError("positions", "at least one contact is required")
-        self.normals = as_unit_vectors(normals, "normals")
-        if self.normals.shape != self.positions.shape:
-            raise ConfigError("normals", f"must have shape {self.positions.shape}")
-        self.reference = np.zeros(3) if reference is None else _as_vector(reference, "reference", 3)
-        length = float(characteristic_length_m)
-        if not math.isfinite(length) or length <= 0.0:
-            raise ConfigError("characteristic_length_m", f"must be > 0, got {length}")
-        self.characteristic_length_m = length
-        self.offsets = self.positions - self.reference
+        contacts = StanceContacts.of(positions, normals, reference, characteristic_length_m)
+        self.positions, self.normals = contacts.positions, contacts.normals
+        self.reference, self.offsets = contacts.reference, contacts.offsets
+        self.characteristic_length_m = contacts.characteristic_length_m
         self.tangents = None if tangents is None else as_points(tangents, "tangents")
         if self.model.has_cone:
             self.vertices = cone_vertices(self.normals, self.model, self.tangents)
