@@ -14,8 +14,12 @@ Names are imported on first use, so ``import microgait`` loads neither MuJoCo no
 planner.
 """
 
-# First: choose MuJoCo's headless OpenGL back end before anything imports mujoco.
-from microgait import _gl  # noqa: F401
+# First: choose MuJoCo's headless OpenGL back end before anything imports mujoco, and
+# numba's cache directory (keyed by the sources) before anything imports numba.
+from microgait import (
+    _gl,  # noqa: F401
+    _numba_cache,  # noqa: F401
+)
 
 # isort: split
 from typing import TYPE_CHECKING, Any
