@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from microgait.execution._jit_loop import forbidden_contact
 from microgait.execution.options import CHUNK_STEPS
 from microgait.execution.trial_end import Contacts, Traversed, TrialEnd
 from microgait.execution.wrench_check import WrenchCheck
@@ -46,7 +47,11 @@ def check_chunk(
     if lost is not None:
         name = runner.limb_names[lost]
         raise TrialEnd(FailureReason.GRASP_LOST, f"limb {name} detached at t={data.time:.3f} s")
-    if runner.collisions.enabled:
+    # the compiled loop's copy of the rule reads the contact list in place, at a small
+    # fraction of the Python check's cost: the Python check names the contact only where
+    # it says there may be one (the Python loop keeps the Python check alone)
+    quiet = runner.quiet
+    if runner.collisions.enabled and (not quiet.fast_path or forbidden_contact(quiet.tuple)):
         collision = runner.collisions.check(data)
         if collision is not None:
             raise TrialEnd(FailureReason(collision.reason), collision.detail)
