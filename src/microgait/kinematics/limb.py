@@ -21,10 +21,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from microgait.kinematics.rotation import (
-    axis_rotation,
-    axis_rotation_compiled,
-)
+from microgait.kinematics.rotation import axis_rotation
 from microgait.robots.spec import AXIS_VECTORS, LimbSpec, RobotSpec
 
 _DOWN = np.array([0.0, 0.0, -1.0])
@@ -69,6 +66,8 @@ class LimbKinematics:
         self.link_after = {c - 1: self.lengths[i] for i, c in enumerate(limb.link_carriers)}
         #: independent gripper motions the limb's task asks for: 6, or its joint count
         self.task_rank = min(6, self.n_joints)
+        #: per joint, the length of the link it carries [m] (NaN: none), for the kernels
+        self.carried = np.array([self.link_after.get(i, np.nan) for i in range(self.n_joints)])
 
     def frames(self, q: np.ndarray) -> LimbFrames:
         """All joint frames at configuration ``q`` (n_joints,) [rad], in the base frame."""
@@ -148,17 +147,34 @@ def conditionings(kin: LimbKinematics, q: np.ndarray) -> np.ndarray:
 
 
 def _compiled_jacobians(kin: LimbKinematics, q: np.ndarray, task: bool) -> np.ndarray:
-    carried = np.array([kin.link_after.get(i, np.nan) for i in range(kin.n_joints)])
     out: np.ndarray = _task_jacobians(
         np.ascontiguousarray(q, dtype=float).reshape(-1, kin.n_joints),
         np.ascontiguousarray(kin.axes_local, dtype=float),
         np.ascontiguousarray(kin.rotation_mount, dtype=float),
         np.ascontiguousarray(kin.hip, dtype=float),
-        carried,
+        kin.carried,
         float(kin.lengths.sum()),
         task,
     )
     return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _rotate_about(
+    R: np.ndarray, A: np.ndarray, T: np.ndarray, x: float, y: float, z: float, angle: float
+) -> None:
+    """``R <- R @ axis_rotation((x, y, z), angle)`` in place, through the scratch (3, 3)
+    matrices ``A`` and ``T`` (:func:`axis_rotation`'s entries; calling the compiled
+    :func:`axis_rotation` builds an array per joint, several times slower)."""
+    c, s = np.cos(angle), np.sin(angle)
+    C = 1.0 - c
+    A[0, 0], A[0, 1], A[0, 2] = c + x * x * C, x * y * C - z * s, x * z * C + y * s
+    A[1, 0], A[1, 1], A[1, 2] = y * x * C + z * s, c + y * y * C, y * z * C - x * s
+    A[2, 0], A[2, 1], A[2, 2] = z * x * C - y * s, z * y * C + x * s, c + z * z * C
+    for m in range(3):
+        for col in range(3):
+            T[m, col] = R[m, 0] * A[0, col] + R[m, 1] * A[1, col] + R[m, 2] * A[2, col]
+    R[:, :] = T
 
 
 @numba.njit(cache=True, nogil=True)
@@ -184,19 +200,18 @@ def _task_jacobians(
     axes = np.empty((nj, 3))
     origins = np.empty((nj, 3))
     R = np.empty((3, 3))
+    A = np.empty((3, 3))
+    T = np.empty((3, 3))
     point = np.empty(3)
     for r in range(n):
         R[:, :] = mount
         point[:] = hip
         for i in range(nj):
+            x, y, z = axes_local[i, 0], axes_local[i, 1], axes_local[i, 2]
             for m in range(3):
-                axes[i, m] = (
-                    R[m, 0] * axes_local[i, 0]
-                    + R[m, 1] * axes_local[i, 1]
-                    + R[m, 2] * axes_local[i, 2]
-                )
+                axes[i, m] = R[m, 0] * x + R[m, 1] * y + R[m, 2] * z
                 origins[i, m] = point[m]
-            R = R @ axis_rotation_compiled(axes_local[i], q[r, i])
+            _rotate_about(R, A, T, x, y, z, q[r, i])
             if not np.isnan(carried[i]):
                 for m in range(3):
                     point[m] = point[m] + R[m, 2] * -carried[i]
@@ -309,16 +324,7 @@ def _chain_points(
             out[r, k, 0] = point
             p = 1
             for i in range(starts[k], starts[k + 1]):
-                x, y, z = axes[i, 0], axes[i, 1], axes[i, 2]
-                c, s = np.cos(q[r, i]), np.sin(q[r, i])
-                C = 1.0 - c
-                A[0, 0], A[0, 1], A[0, 2] = c + x * x * C, x * y * C - z * s, x * z * C + y * s
-                A[1, 0], A[1, 1], A[1, 2] = y * x * C + z * s, c + y * y * C, y * z * C - x * s
-                A[2, 0], A[2, 1], A[2, 2] = z * x * C - y * s, z * y * C + x * s, c + z * z * C
-                for m in range(3):
-                    for col in range(3):
-                        T[m, col] = R[m, 0] * A[0, col] + R[m, 1] * A[1, col] + R[m, 2] * A[2, col]
-                R[:, :] = T
+                _rotate_about(R, A, T, axes[i, 0], axes[i, 1], axes[i, 2], q[r, i])
                 if not np.isnan(carried[i]):
                     for m in range(3):
                         point[m] = point[m] - carried[i] * R[m, 2]

@@ -31,7 +31,8 @@ from microgait.planning.gait import GaitParams
 from microgait.planning.swing import SwingPlan, plan_swing
 from microgait.robots.spec import RobotSpec
 from microgait.wrench import ContactModel, DisturbanceDirections, ScoreParams, score_configurations
-from microgait.wrench.directions import unit_row_groups
+from microgait.wrench.directions import unit_row_groups, unit_rows_kept
+from microgait.wrench.score import ContactSubsets, DirectionGroups
 
 if TYPE_CHECKING:
     from microgait.courses.anchors import Anchor
@@ -49,6 +50,9 @@ Configuration = tuple[float, float, float]
 
 #: Samples per swing used to collect its swing-induced wrench directions.
 SWING_DIRECTION_SAMPLES = 12
+#: No direction rows (a side that falls back to U_a).
+_NONE = np.zeros((0, 3))
+_NONE.setflags(write=False)
 
 
 class OrderScorer:
@@ -131,18 +135,19 @@ class OrderScorer:
 
     def _base_frames(
         self, jobs: Sequence[ScoreJob], unique: list[tuple[Any, ...]]
-    ) -> tuple[np.ndarray, np.ndarray, list[DisturbanceDirections | None]]:
+    ) -> tuple[np.ndarray, np.ndarray, DirectionGroups]:
         """Base poses at the configurations' interval middles and each job's U_b.
 
         Each distinct base trajectory is sampled once, at all of its configurations'
         middles and at its own middle (the frame of its U_b).
 
         Returns:
-            (U, 3) positions, (U, 3, 3) rotations and, per configuration, its U_b.
+            (U, 3) positions, (U, 3, 3) rotations and every configuration's U_b.
         """
         positions = np.empty((len(unique), 3))
         rotations = np.empty((len(unique), 3, 3))
-        base_dirs: list[DisturbanceDirections | None] = [None] * len(unique)
+        base_dirs: list[DisturbanceDirections] = [DisturbanceDirections.of_unit_rows(_NONE, _NONE)]
+        base_dirs *= len(unique)
         by_base: dict[int, list[int]] = {}
         for c, (j, *_) in enumerate(unique):
             by_base.setdefault(id(jobs[j][3]), []).append(c)
@@ -155,7 +160,7 @@ class OrderScorer:
             directions = self._base_directions(samples.rotations[-1], base)
             for c in configs:
                 base_dirs[c] = directions
-        return positions, rotations, base_dirs
+        return positions, rotations, DirectionGroups.of(base_dirs)
 
     def _contact_rows(
         self,
@@ -163,35 +168,50 @@ class OrderScorer:
         unique: list[tuple[Any, ...]],
         base_p: np.ndarray,
         base_R: np.ndarray,
-    ) -> tuple[np.ndarray, np.ndarray, list[list[int]]]:
+    ) -> tuple[np.ndarray, np.ndarray, ContactSubsets]:
         """Pool of every configuration's contacts, each in its configuration's base frame.
 
+        Each (stance, targets) context has a table of its limbs' held and target anchors
+        (``2 n`` rows); a configuration's contacts are the rows of its limbs not swinging
+        (the target's where the limb re-grasped), in limb order.
+
         Returns:
-            (N, 3) positions, (N, 3) normals and, per configuration, its pool rows.
+            (N, 3) positions, (N, 3) normals and every configuration's pool rows.
         """
-        anchors: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # id -> position, normal
-        points: list[np.ndarray] = []
-        normals: list[np.ndarray] = []
-        owner: list[int] = []
-        subsets: list[list[int]] = []
-        for c, (j, _, _, swinging, done) in enumerate(unique):
+        names = self.names
+        first_row: dict[tuple[int, int], int] = {}  # (id(stance), id(targets)) -> table row
+        table: list[tuple[np.ndarray, np.ndarray]] = []  # (position, normal)
+        local: dict[tuple[frozenset[str], frozenset[str]], list[int]] = {}
+        rows: list[int] = []
+        sizes: list[int] = []
+        for j, _, _, swinging, done in unique:
             _, stance, targets, _, _ = jobs[j]
-            subset = []
-            for name in self.names:
-                if name in swinging:
-                    continue
-                anchor = targets[name] if name in done else stance.contacts[name].anchor
-                if id(anchor) not in anchors:
-                    anchors[id(anchor)] = (anchor.position, anchor.normal)
-                point, normal = anchors[id(anchor)]
-                subset.append(len(points))
-                points.append(point)
-                normals.append(normal)
-                owner.append(c)
-            subsets.append(subset)
+            key = (id(stance), id(targets))
+            first = first_row.get(key)
+            if first is None:
+                first = first_row[key] = len(table)
+                held = [stance.contacts[name].anchor for name in names]
+                for anchor in [*held, *(targets[name] for name in names)]:
+                    table.append((anchor.position, anchor.normal))
+            state = (swinging, done)
+            offsets = local.get(state)
+            if offsets is None:
+                offsets = local[state] = [
+                    k + (len(names) if name in done else 0)
+                    for k, name in enumerate(names)
+                    if name not in swinging
+                ]
+            rows.extend([first + k for k in offsets])
+            sizes.append(len(offsets))
+        index = np.array(rows, dtype=np.intp)
+        counts = np.array(sizes, dtype=np.intp)
+        owner = np.repeat(np.arange(len(unique)), counts)
         R = base_R[owner]
-        positions = np.einsum("ni,nij->nj", np.array(points) - base_p[owner], R)
-        return positions, np.einsum("ni,nij->nj", np.array(normals), R), subsets
+        points = np.array([p for p, _ in table])[index]
+        normals = np.array([n for _, n in table])[index]
+        positions = np.einsum("ni,nij->nj", points - base_p[owner], R)
+        subsets = ContactSubsets.of_sorted(np.arange(len(index), dtype=np.intp), counts)
+        return positions, np.einsum("ni,nij->nj", normals, R), subsets
 
     def _swing_rows(
         self,
@@ -199,37 +219,41 @@ class OrderScorer:
         unique: list[tuple[Any, ...]],
         base_p: np.ndarray,
         base_R: np.ndarray,
-    ) -> list[DisturbanceDirections | None]:
-        """U_s of every configuration, in its base frame (None where no limb swings).
+    ) -> DirectionGroups:
+        """U_s of every configuration, in its base frame (no rows where no limb swings).
 
         The rows are the sampled forces of the limbs swinging in it and their moments
         about its base origin; all (configuration, swinging limb) pairs are rotated at once.
         """
-        samples: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # id(swing) -> samples
-        points, forces, owner, counts = [], [], [], []
+        index: dict[int, int] = {}  # id(swing) -> its row in the sampled swings
+        sampled: list[tuple[np.ndarray, np.ndarray]] = []
+        pairs: list[int] = []
+        owner: list[int] = []
         for c, (j, _, _, swinging, _) in enumerate(unique):
             swings = jobs[j][4]
             for name in swinging:
                 swing = swings[name]
-                if id(swing) not in samples:
-                    samples[id(swing)] = self._swing_samples(swing)
-                point, force = samples[id(swing)]
-                points.append(point)
-                forces.append(force)
+                k = index.get(id(swing))
+                if k is None:
+                    k = index[id(swing)] = len(sampled)
+                    sampled.append(self._swing_samples(swing))
+                pairs.append(k)
                 owner.append(c)
-            counts.append(len(swinging))
         if not owner:
-            return [None] * len(unique)
+            none = np.zeros(len(unique), dtype=np.intp)
+            return DirectionGroups.of_unit_rows(_NONE, none, _NONE, none)
         R = base_R[owner]  # (J, 3, 3), one per (configuration, swinging limb)
-        force = np.array(forces)
-        torque = np.cross(np.array(points) - base_p[owner][:, None, :], force)
+        force = np.array([f for _, f in sampled])[pairs]
+        points = np.array([p for p, _ in sampled])[pairs]
+        torque = np.cross(points - base_p[owner][:, None, :], force)
         force_b = np.einsum("jki,jil->jkl", force, R).reshape(-1, 3)
         torque_b = np.einsum("jki,jil->jkl", torque, R).reshape(-1, 3)
-        sizes = [count * force.shape[1] for count in counts if count]
-        unit = iter(zip(unit_row_groups(force_b, sizes), unit_row_groups(torque_b, sizes)))
-        return [
-            DisturbanceDirections.of_unit_rows(*next(unit)) if count else None for count in counts
-        ]
+        row_owner = np.repeat(np.array(owner, dtype=np.intp), force.shape[1])
+        sides = []
+        for rows in (force_b, torque_b):
+            unit, keep = unit_rows_kept(rows)
+            sides.append((unit[keep], np.bincount(row_owner[keep], minlength=len(unique))))
+        return DirectionGroups.of_unit_rows(*sides[0], *sides[1])
 
     def _score_many(self, jobs: Sequence[ScoreJob]) -> list[list[Configuration]]:
         """Score the configurations of many schedules in one batched call.

@@ -169,9 +169,7 @@ def unit_row_groups(rows: FloatArray, sizes: Sequence[int]) -> list[FloatArray]:
         per group, its (m', dim) unit rows (zero-norm rows dropped; views of one array
         where a group has none).
     """
-    norms = np.linalg.norm(rows, axis=1)
-    keep = norms > 0.0
-    unit = rows / np.where(keep, norms, 1.0)[:, None]
+    unit, keep = unit_rows_kept(rows)
     zero = np.flatnonzero(~keep)
     out = []
     first = 0
@@ -183,3 +181,17 @@ def unit_row_groups(rows: FloatArray, sizes: Sequence[int]) -> list[FloatArray]:
             out.append(unit[block])
         first += size
     return out
+
+
+def unit_rows_kept(rows: FloatArray) -> tuple[FloatArray, NDArray[np.bool_]]:
+    """Every row of ``rows`` (finite, (m, dim)) divided by its norm, and which rows have a
+    non-zero norm (the others are left as they are): ``unit[keep]`` are the unit rows of
+    :func:`unit_rows`.
+
+    Returns:
+        (m, dim) rows and (m,) keep.
+    """
+    norms = np.linalg.norm(rows, axis=1)
+    keep = norms > 0.0
+    unit: FloatArray = rows / np.where(keep, norms, 1.0)[:, None]
+    return unit, keep

@@ -116,6 +116,62 @@ class DisturbanceDirections:
         return out
 
 
+@dataclass(frozen=True, eq=False)
+class DirectionGroups:
+    """U_s or U_b of many configurations at once: each configuration's unit rows, stacked.
+
+    Configuration ``s`` owns the ``force_counts[s]`` force rows after those of the
+    configurations before it (likewise the torque rows); a count of 0 falls back to U_a.
+    Built by :meth:`of` from one :class:`DisturbanceDirections` per configuration, or by
+    :meth:`of_unit_rows` from rows that are unit already (the planner's own directions).
+
+    Attributes:
+        force: (K, 3) unit force directions [-].
+        force_counts: (S,) force rows per configuration.
+        torque: (K', 3) unit torque directions [-].
+        torque_counts: (S,) torque rows per configuration.
+    """
+
+    force: FloatArray
+    force_counts: IntArray
+    torque: FloatArray
+    torque_counts: IntArray
+
+    @classmethod
+    def of(cls, items: Sequence[DisturbanceDirections]) -> DirectionGroups:
+        """The rows of ``items`` (one per configuration), stacked in order."""
+        sides = []
+        for side in ("force", "torque"):
+            rows = [getattr(item, side) for item in items]
+            rows = [np.zeros((0, 3)) if r is None else r for r in rows]
+            counts = np.array([r.shape[0] for r in rows], dtype=np.intp)
+            sides.append((np.concatenate(rows) if rows else np.zeros((0, 3)), counts))
+        return cls.of_unit_rows(*sides[0], *sides[1])
+
+    @classmethod
+    def of_unit_rows(
+        cls,
+        force: FloatArray,
+        force_counts: IntArray,
+        torque: FloatArray,
+        torque_counts: IntArray,
+    ) -> DirectionGroups:
+        """Groups of rows that are unit already, without validating them."""
+        out = object.__new__(cls)
+        for name, value in (
+            ("force", force),
+            ("force_counts", force_counts),
+            ("torque", torque),
+            ("torque_counts", torque_counts),
+        ):
+            object.__setattr__(out, name, value)
+        return out
+
+    @property
+    def n_configurations(self) -> int:
+        return int(self.force_counts.shape[0])
+
+
 @dataclass(frozen=True)
 class Score:
     """Eq. (2) of one contact configuration.
@@ -133,22 +189,27 @@ class Score:
     b: float
 
 
-Directions = DisturbanceDirections | Sequence[DisturbanceDirections | None] | None
+Directions = DisturbanceDirections | Sequence[DisturbanceDirections | None] | DirectionGroups | None
 
 
-def _per_subset(directions: Directions, count: int, field: str) -> list[DisturbanceDirections]:
-    if directions is None or isinstance(directions, DisturbanceDirections):
+def _per_subset(directions: Directions, count: int, field: str) -> DirectionGroups:
+    if isinstance(directions, DirectionGroups):
+        groups = directions
+    elif directions is None or isinstance(directions, DisturbanceDirections):
         shared = directions if directions is not None else DisturbanceDirections()
-        return [shared] * count
-    items = list(directions)
-    if len(items) != count:
-        raise ConfigError(field, f"needs one entry per configuration ({count}), got {len(items)}")
-    empty = DisturbanceDirections()
-    return [item if item is not None else empty for item in items]
+        groups = DirectionGroups.of([shared] * count)
+    else:
+        empty = DisturbanceDirections()
+        groups = DirectionGroups.of([item if item is not None else empty for item in directions])
+    if groups.n_configurations != count:
+        raise ConfigError(
+            field, f"needs one entry per configuration ({count}), got {groups.n_configurations}"
+        )
+    return groups
 
 
 @dataclass(frozen=True, eq=False)
-class _Members:
+class ContactSubsets:
     """The contacts of every subset, flattened (sorted within each subset).
 
     Attributes:
@@ -162,7 +223,7 @@ class _Members:
     sizes: IntArray
 
     @classmethod
-    def of(cls, subsets: Sequence[Sequence[int]], n_contacts: int) -> _Members:
+    def of(cls, subsets: Sequence[Sequence[int]], n_contacts: int) -> ContactSubsets:
         """Validate ``subsets`` against a pool of ``n_contacts`` contacts.
 
         Raises:
@@ -194,9 +255,20 @@ class _Members:
             raise ConfigError(f"subsets.{row}", "must not repeat a contact")
         return cls(flat.astype(np.intp), np.cumsum(sizes) - sizes, sizes)
 
+    @classmethod
+    def of_sorted(cls, contacts: IntArray, sizes: IntArray) -> ContactSubsets:
+        """Subsets that are valid by construction (the planner's own: non-empty, each
+        sorted, distinct indices in the pool), without validating them again.
+
+        Args:
+            contacts: (L,) pool indices, subset after subset, increasing within each.
+            sizes: (S,) contacts per subset (each >= 1).
+        """
+        return cls(contacts, np.cumsum(sizes) - sizes, sizes)
+
 
 def _min_support(
-    members: _Members,
+    members: ContactSubsets,
     directions: FloatArray,
     first: IntArray,
     count: IntArray,
@@ -229,30 +301,29 @@ def _min_support(
 
 
 def _custom_min_support(
-    members: _Members,
-    custom: list[FloatArray | None],
+    members: ContactSubsets,
+    directions: FloatArray,
+    counts: IntArray,
     pool: FeasibleWrenchSet,
     torque: bool,
     default_min: FloatArray,
 ) -> FloatArray:
-    """:func:`_min_support` over each subset's custom set, or ``default_min`` where it has
-    none (m_s = 0)."""
-    lengths = np.array([0 if d is None else d.shape[0] for d in custom], dtype=np.intp)
+    """:func:`_min_support` over each subset's own rows of ``directions`` (``counts[s]``
+    of them, subset after subset), or ``default_min`` where it has none (m_s = 0)."""
     result = default_min.copy()
-    rows = np.flatnonzero(lengths)
+    rows = np.flatnonzero(counts)
     if rows.size == 0:
         return result
-    stacked = np.concatenate([d for d in (custom[row] for row in rows) if d is not None])
-    count = lengths[rows]
-    subset = _Members(members.contacts, members.starts[rows], members.sizes[rows])
-    result[rows] = _min_support(subset, stacked, np.cumsum(count) - count, count, pool, torque)
+    first = (np.cumsum(counts) - counts)[rows]
+    subset = ContactSubsets(members.contacts, members.starts[rows], members.sizes[rows])
+    result[rows] = _min_support(subset, directions, first, counts[rows], pool, torque)
     return result
 
 
 def score_configurations(
     positions: FloatArray,
     normals: FloatArray,
-    subsets: Sequence[Sequence[int]],
+    subsets: Sequence[Sequence[int]] | ContactSubsets,
     *,
     model: ContactModel | None = None,
     params: ScoreParams | None = None,
@@ -267,12 +338,14 @@ def score_configurations(
     Args:
         positions: (N, 3) pool of contact points in the base frame [m].
         normals: (N, 3) their normals (anchor toward robot).
-        subsets: per configuration, the indices of its contacts in the pool.
+        subsets: per configuration, the indices of its contacts in the pool (validated),
+            or :class:`ContactSubsets` built by its ``of_sorted`` (trusted).
         model: contact model (default :class:`ContactModel`).
         params: score parameters (default :class:`ScoreParams`).
         reference: (3,) torque reference point [m]; default the base frame origin.
-        swing: U_s, shared (one :class:`DisturbanceDirections`) or one entry per subset.
-        base: U_b, shared or one entry per subset.
+        swing: U_s, shared (one :class:`DisturbanceDirections`), one entry per subset, or
+            one :class:`DirectionGroups` of every subset.
+        base: U_b, likewise.
         arbitrary: U_a override; each empty side defaults to the Fibonacci set of
             ``params.n_directions`` directions. U_s and U_b fall back to U_a.
         tangents: optional (N, 3) friction polygon orientation hints.
@@ -282,7 +355,11 @@ def score_configurations(
     """
     params = params if params is not None else ScoreParams()
     pool = FeasibleWrenchSet(positions, normals, model, reference, tangents=tangents)
-    members = _Members.of(subsets, pool.n_contacts)
+    members = (
+        subsets
+        if isinstance(subsets, ContactSubsets)
+        else ContactSubsets.of(subsets, pool.n_contacts)
+    )
     u_a = fibonacci_sphere(params.n_directions)
     u_a_force, u_a_torque = u_a, u_a
     if arbitrary is not None:
@@ -300,12 +377,12 @@ def score_configurations(
     )
     subscores = {"a": default_force * params.dx_m + default_torque * params.dtheta_rad}
     for name, directions in (("s", swing), ("b", base)):
-        items = _per_subset(directions, len(subsets), name)
+        groups = _per_subset(directions, n_subsets, name)
         force_min = _custom_min_support(
-            members, [item.force for item in items], pool, False, default_force
+            members, groups.force, groups.force_counts, pool, False, default_force
         )
         torque_min = _custom_min_support(
-            members, [item.torque for item in items], pool, True, default_torque
+            members, groups.torque, groups.torque_counts, pool, True, default_torque
         )
         subscores[name] = force_min * params.dx_m + torque_min * params.dtheta_rad
     total = params.w_a * subscores["a"] + params.w_s * subscores["s"] + params.w_b * subscores["b"]
@@ -316,7 +393,7 @@ def score_configurations(
             float(subscores["s"][row]),
             float(subscores["b"][row]),
         )
-        for row in range(len(subsets))
+        for row in range(n_subsets)
     ]
 
 
