@@ -85,7 +85,7 @@ def test_limb_feedback_is_the_numpy_update(seed: int) -> None:
             got = correction.copy()
             assert limb_feedback(
                 i, s, cols.start, q_des, got, base_p, base_R.ravel(), touching, *samples,
-                ik.constants, ik._wrist,
+                ik.constants, ik.wrist_axes,
             ) == ok  # fmt: skip
             solved += ok
             # the same branch from poses equal to ~1e-16: corrections equal to rounding

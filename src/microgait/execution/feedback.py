@@ -54,7 +54,7 @@ def _closed_form_inputs(ik: LimbSolver) -> tuple[np.ndarray, np.ndarray] | None:
     """The closed-form IK's constants and wrist indices for the compiled feedback, or
     None for another solver."""
     if isinstance(ik, LimbIK):
-        return ik.constants, ik._wrist
+        return ik.constants, ik.wrist_axes
     return None
 
 

@@ -142,7 +142,7 @@ class LimbIK:
             np.ascontiguousarray(P, dtype=float),
             np.ascontiguousarray(R, dtype=float),
             self.constants,
-            self._wrist,
+            self.wrist_axes,
         )
 
     def solve_many(
@@ -184,7 +184,7 @@ class LimbIK:
             np.asarray(rotation, dtype=float),
             np.asarray(q_ref, dtype=float),
             self.constants,
-            self._wrist,
+            self.wrist_axes,
         )
         return q if ok else None
 
@@ -211,7 +211,9 @@ class LimbIK:
         ).astype(float)
 
     @cached_property
-    def _wrist(self) -> np.ndarray:
+    def wrist_axes(self) -> np.ndarray:
+        """(3,) int64: the wrist joints' axes (0 roll, 1 pitch, 2 yaw), for the compiled kernels
+        (:func:`~microgait.kinematics.ik_kernels.solve_one_target`'s ``wrist``)."""
         return np.array(self._wrist_idx, dtype=np.int64)
 
     def solve_continuous(
