@@ -151,10 +151,11 @@ def _warm_job(_: int) -> None:
     time.sleep(0.2)
 
 
-def _parallel_efficiency(robot: str, n_trials: int = 8, rounds: int = 2) -> list[float]:
+def _parallel_efficiency(robot: str, n_trials: int = 8, rounds: int = 3) -> list[float]:
     """Throughput of 2 workers over twice that of 1, on ``n_trials`` copies of one trial
     (equal jobs: the figure measures contention, not how unequal trials pack); the 1- and
-    2-worker runs alternate ``rounds`` times, and each round gives one ratio."""
+    2-worker runs alternate ``rounds`` times, and each round gives one ratio (three, so
+    that the median is one round's and a round disturbed by the machine cannot move it)."""
     jobs = [_job(robot, 0)] * n_trials
     out = []
     for _ in range(rounds):
