@@ -29,7 +29,8 @@ the machine then inflated the trial alone):
   installed), and the joint-level one's overhead over the MuJoCo steps it runs;
 * ``peak_rss_mb`` — peak resident memory of this process;
 * ``rss_growth_mb_per_100_trials`` — growth of one worker's resident memory over a series
-  of trials (a least-squares slope over trials 3..n, scaled to 100 trials; flat is ~0).
+  of trials (a least-squares slope over the series' second half, scaled to 100 trials;
+  flat is ~0).
 """
 
 from __future__ import annotations
@@ -117,13 +118,15 @@ def rss_series(robot: str, n_trials: int) -> list[float]:
     return series
 
 
-def memory_growth(robot: str, n_trials: int = 12) -> dict[str, float]:
+def memory_growth(robot: str, n_trials: int = 30) -> dict[str, float]:
     """Resident memory of a fresh worker process over ``n_trials`` trials [MB]: after the
     first and the last trial, the maximum, and the growth per 100 trials (least-squares
-    slope over trials 3..n: the first ones import modules and fill caches)."""
+    slope over the series' second half: the first trials import modules, fill caches,
+    compile new kernel signatures and grow the stride buffers to the longest stride, steps
+    that a fit over a short series' start read as growth)."""
     with ProcessPoolExecutor(1) as pool:
         series = pool.submit(rss_series, robot, n_trials).result()
-    tail = np.array(series[2:])
+    tail = np.array(series[len(series) // 2 :])
     slope = float(np.polyfit(np.arange(len(tail)), tail, 1)[0]) if len(tail) > 1 else 0.0
     return {
         "trials": n_trials,
@@ -247,7 +250,7 @@ def run_bench(
     robot: str = "ypp",
     repeats: int = 3,
     parallel: bool = True,
-    memory_trials: int = 12,
+    memory_trials: int = 30,
     study: bool = False,
     log: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:

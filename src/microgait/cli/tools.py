@@ -52,7 +52,7 @@ def _robot_option(flag: str, value: str) -> RobotSpec:
 @click.option(
     "--memory-trials",
     type=click.IntRange(min=0),
-    default=12,
+    default=30,
     show_default=True,
     help="Trials of the memory-growth measurement (0 or < 4 skips it).",
 )
