@@ -5,7 +5,8 @@ Per simulated step the trial does the same few things: the command ``q_des + cor
 ``mj_step2``, MuJoCo's bad-state counters, and a copy of the sensors, motor torques and
 limb state into the stride's buffers. In Python that is ~14 calls per step beside
 MuJoCo's own ~38 us. :meth:`StepLoop.run` does the steps between two events (a gripper
-event, a swing-feedback call, the end of a 10-step monitoring chunk) in one call: a
+event, the end of a monitoring chunk it cannot prove quiet) in one call, the swing
+feedback due on the way included (:func:`~microgait.execution._jit_loop.swing_feedback`): a
 numba-compiled loop (:mod:`microgait.execution._jit_loop`) that calls MuJoCo's C functions
 (``mj_step1``, ``mj_mulM``, ``mj_step2`` of the same ``libmujoco`` the ``mujoco`` package
 loaded) on the raw model and data pointers.

@@ -2,8 +2,9 @@
 
 :func:`execute_stride` runs a planned stride on a :class:`~microgait.execution.trial.TrialRunner`:
 the whole-body targets splined to 1 kHz, the compiled loop
-(:mod:`microgait.execution.kernel`) between two events (a gripper event, a swing-feedback
-call, a monitoring chunk it could not prove quiet), :func:`apply_event` at each gripper
+(:mod:`microgait.execution.kernel`) between two events (a gripper event, a monitoring
+chunk it could not prove quiet, and a swing-feedback step where the loop does not run the
+feedback itself), :func:`apply_event` at each gripper
 event (:mod:`microgait.execution.grippers`) with the rebase after a re-grasp, and the
 monitors (:mod:`microgait.execution.chunk_check`) at the chunks that need them.
 """
